@@ -2,7 +2,8 @@
 
 Importing this package registers all controllers; `build(name, params, problem, rng)` makes one.
 """
-from controllers.base import Controller, Params, Problem, Snapshot, TabularModel, Transition, TransitionModel
+from controllers.base import (Controller, Params, Problem, Snapshot, TabularModel, Transition, TransitionBatch,
+                              TransitionModel)
 from controllers.registry import REGISTRY, ConfigError, build, register, validate_params
 
 # Each module below registers its controllers on import (one line per module).
@@ -26,6 +27,6 @@ from controllers.approximate import er_q_learning  # noqa: F401
 from controllers import goalkeeper_geometric  # noqa: F401
 
 __all__ = [
-    "Controller", "Params", "Problem", "Snapshot", "TabularModel", "Transition", "TransitionModel",
+    "Controller", "Params", "Problem", "Snapshot", "TabularModel", "Transition", "TransitionBatch", "TransitionModel",
     "REGISTRY", "ConfigError", "build", "register", "validate_params",
 ]

@@ -97,12 +97,23 @@ class ActionSet:
             return int(index)
         return self.values[int(index)].copy()
 
+    def actions_at(self, indices: np.ndarray) -> np.ndarray:
+        """The environment actions of (N,) discrete indices: (N,) ints for a discrete spec, else
+        (N, action_dim) values."""
+        indices = np.asarray(indices, dtype=np.int64)
+        return indices.copy() if self.discrete else self.values[indices]
+
     def index_of(self, action) -> int:
         """The discrete index of an environment action (the nearest of the set)."""
+        return int(self.indices_of(np.asarray(action)[None, ...])[0])
+
+    def indices_of(self, actions) -> np.ndarray:
+        """(N,) discrete indices of N environment actions ((N,) indices or (N, action_dim) values),
+        each the nearest of the set."""
         if self.discrete:
-            return int(action)
-        distance = np.abs(self.values - np.asarray(action, dtype=np.float64).ravel()[None, :]).sum(axis=1)
-        return int(np.argmin(distance))
+            return np.asarray(actions, dtype=np.int64).reshape(-1)
+        actions = np.asarray(actions, dtype=np.float64).reshape(len(actions), -1)
+        return np.argmin(np.abs(self.values[None, :, :] - actions[:, None, :]).sum(axis=2), axis=1)
 
     def middle(self) -> int:
         """The index of the action closest to zero (u = 0 for a symmetric grid)."""

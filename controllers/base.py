@@ -110,6 +110,32 @@ class Transition:
 
 
 @dataclass(frozen=True)
+class TransitionBatch:
+    """N transitions, one per environment copy stepped in lockstep, as arrays with a leading
+    axis of length N: observations and next_observations (N,) int states or (N, d) vectors,
+    actions (N,) indices or (N, action_dim) values, rewards (N,) and terminals (N,) bool (a
+    true terminal next state, not a time-limit cut)."""
+
+    observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_observations: np.ndarray
+    terminals: np.ndarray
+
+    def __post_init__(self):
+        shapes = {name: np.shape(getattr(self, name)) for name in
+                  ("observations", "actions", "rewards", "next_observations", "terminals")}
+        lengths = {shape[0] if shape else None for shape in shapes.values()}
+        if (len(lengths) != 1 or None in lengths or len(shapes["rewards"]) != 1 or len(shapes["terminals"]) != 1
+                or shapes["observations"] != shapes["next_observations"]):
+            raise ValueError(f"TransitionBatch: every field needs the same leading length N, rewards and "
+                             f"terminals (N,), next_observations the observations' shape; got shapes {shapes}")
+
+    def __len__(self) -> int:
+        return len(self.rewards)
+
+
+@dataclass(frozen=True)
 class Snapshot:
     """A 2-D picture of a controller's function (a Q slice, a policy, a critic surface).
 

@@ -47,6 +47,27 @@ def make_env(config: config_lib.ExperimentConfig, seed: int, evaluation: bool = 
     return suite.load(config.task.domain, config.task.name, task_kwargs=kwargs)
 
 
+def evaluate(config: config_lib.ExperimentConfig, controller: controllers.Controller, episodes: int, seed: int,
+             hold_steps: int, discount: float) -> tuple[dict[str, float], list[EpisodeResult]]:
+    """Greedy episodes on a fresh evaluation environment seeded with `seed`, by a copy of the
+    controller; the first is recorded. Returns the figures (mean/std return, mean discounted
+    return, success rate) and the episodes."""
+    env = make_env(config, seed, evaluation=True)
+    judged = copy.deepcopy(controller)
+    results = [run_episode(env, judged, explore=False, learn=False, discount=discount, hold_steps=hold_steps,
+                           record=(i == 0)) for i in range(episodes)]
+    returns = np.array([r.episode_return for r in results])
+    figures = {"mean_return": float(returns.mean()), "std_return": float(returns.std()),
+               "mean_discounted_return": float(np.mean([r.discounted_return for r in results])),
+               "success_rate": float(np.mean([r.success for r in results]))}
+    return figures, results
+
+
+def hold_steps_of(config: config_lib.ExperimentConfig, env) -> int:
+    """The control steps the success region must hold for (`success.hold_seconds`)."""
+    return int(math.ceil(config.success.hold_seconds / control_timestep(env) - 1e-9))
+
+
 class Run:
     """One run directory and everything live that belongs to it."""
 
@@ -58,7 +79,7 @@ class Run:
         self.problem = describe(self.env)
         if config.evaluation.task_kwargs:
             self._check_evaluation_task(config)
-        self.hold_steps = int(math.ceil(config.success.hold_seconds / control_timestep(self.env) - 1e-9))
+        self.hold_steps = hold_steps_of(config, self.env)
         self.controller = controllers.build(config.controller.name, config.controller.params, self.problem,
                                             np.random.default_rng(seed_for(config.seed, CONTROLLER)))
         self.metrics = rundir.CsvLog(run_dir / "metrics.csv", rundir.METRICS_COLUMNS)
@@ -202,17 +223,9 @@ class Run:
         artifacts.log_episode(self.episode, self.env_steps, row, result.trajectory)
 
     def evaluate(self, episodes: int, seed: int) -> tuple[dict[str, float], list[EpisodeResult]]:
-        """Greedy episodes on a fresh environment seeded with `seed`, by a copy of the controller:
-        an evaluation never advances the learner's counters, schedules or random stream."""
-        env = make_env(self.config, seed, evaluation=True)
-        judged = copy.deepcopy(self.controller)
-        results = [run_episode(env, judged, explore=False, learn=False, discount=self.problem.discount,
-                               hold_steps=self.hold_steps, record=(i == 0)) for i in range(episodes)]
-        returns = np.array([r.episode_return for r in results])
-        figures = {"mean_return": float(returns.mean()), "std_return": float(returns.std()),
-                   "mean_discounted_return": float(np.mean([r.discounted_return for r in results])),
-                   "success_rate": float(np.mean([r.success for r in results]))}
-        return figures, results
+        """`evaluate` of this run's controller (an evaluation never advances its counters,
+        schedules or random stream)."""
+        return evaluate(self.config, self.controller, episodes, seed, self.hold_steps, self.problem.discount)
 
     def _evaluate(self, artifacts: RunArtifacts) -> None:
         figures, results = self.evaluate(self.config.evaluation.episodes,

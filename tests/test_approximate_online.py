@@ -7,7 +7,7 @@ import pytest
 
 import controllers
 from approximate_chain import STATES, chain_problem, optimal_q, policy_q
-from controllers import Transition
+from controllers import Transition, TransitionBatch
 from controllers.base import LearnerDiverged
 from controllers.approximate.common import state_action_matrix
 from controllers.approximate.er_q_learning import ERQLearning, ERQLearningParams
@@ -19,6 +19,8 @@ from controllers.approximators import Box, TileConfig, TriangularConfig
 from rlbench import suite
 from rlbench.episode import SimulationDiverged, run_episode
 from rlbench.problem import describe
+from rlbench.studies.time_to_learn import train_step
+from rlbench.vector import VectorEnv
 
 CHAIN_ACTIONS = {"kind": "values", "values": [-1.0, 1.0]}
 ONE_SECOND = 200                     # control steps of the DC pendulum (Ts = 5 ms)
@@ -97,7 +99,7 @@ def test_the_step_s_sparse_finiteness_check_agrees_with_the_dense_one_as_q_overf
 def test_replay_buffer_is_a_ring_and_prioritized_sampling_follows_the_priorities():
     buffer = ReplayBuffer(capacity=4, state_dim=1)
     for k in range(6):
-        buffer.add([k], k % 2, float(k), [k + 1], terminal=(k == 5))
+        buffer.add([[k]], [k % 2], [float(k)], [[k + 1]], [k == 5])
     assert len(buffer) == 4
     np.testing.assert_array_equal(np.sort(buffer.rewards), [2.0, 3.0, 4.0, 5.0])
     assert buffer.continues[buffer.rewards == 5.0][0] == 0.0
@@ -169,6 +171,70 @@ def test_a_learner_whose_parameters_become_non_finite_raises_learner_diverged():
         learner.update(Transition(x, learner.actions.action(0), -1.0, x, False))
     with pytest.raises(SimulationDiverged, match="learner diverged"):
         run_episode(env, learner, explore=True, learn=True, discount=0.98, hold_steps=1)
+
+
+def test_a_finite_runaway_of_q_raises_learner_diverged_before_any_overflow():
+    """TD errors far beyond any discounted return (10 x max|r| / (1 - gamma)) mean Q runs away,
+    as it did on the Furuta without a target network (1e35, still finite)."""
+    env = suite.load("dcsc_pendulum", "swingup", {"time_limit": 0.02, "random": 0})
+    learner = ERQLearning(ERQLearningParams(**ER_PARAMS), describe(env), np.random.default_rng(0))
+    run_episode(env, learner, explore=True, learn=True, discount=0.98, hold_steps=1)
+    bound = 10.0 * learner.reward_bound / (1.0 - learner.gamma)
+    x, far = np.array([0.1, 0.0]), np.array([3.0, 20.0])     # far shares no MF with x
+    learner.q.theta[learner.q.basis.features(x[None, :]).indices[0], :] = 0.5 * bound   # large, not yet absurd
+    learner.update(Transition(x, learner.actions.action(0), -1.0, far, False))
+    learner.q.theta[learner.q.basis.features(x[None, :]).indices[0], :] = 2.0 * bound
+    with pytest.raises(LearnerDiverged, match="running away"):
+        learner.update(Transition(x, learner.actions.action(0), -1.0, far, False))
+
+
+def test_a_batch_of_n_transitions_is_stored_counted_and_replayed_n_times_over():
+    problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
+    learner = ERQLearning(ERQLearningParams(**{**ER_PARAMS, "target_update_every": 4}), problem,
+                          np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+
+    def batch(n):
+        states = rng.uniform(-1.0, 1.0, (n, 2))
+        actions = learner.actions.actions_at(rng.integers(len(learner.actions), size=n))
+        return TransitionBatch(states, actions, -np.ones(n), states * 0.9, np.zeros(n, dtype=bool))
+    learner.update_batch(batch(3))
+    assert len(learner.buffer) == 3 and learner.steps == 3
+    assert not np.array_equal(learner.q.theta, learner.q.target_theta)       # no sync yet (3 < 4)
+    draws = []
+    learner.buffer.sample_uniform = lambda n, rng: draws.append(n) or np.zeros(n, dtype=np.int64)
+    learner.update_batch(batch(2))                                            # steps 3 -> 5 crosses 4
+    assert draws == [2 * ER_PARAMS["replays_per_step"]] and learner.steps == 5
+    np.testing.assert_array_equal(learner.q.theta, learner.q.target_theta)
+    np.testing.assert_array_equal(learner.act_batch(np.zeros((2, 2)), explore=False),
+                                  [learner.act(np.zeros(2), explore=False)] * 2)
+
+
+@pytest.mark.slow
+def test_er_q_learning_from_eight_copies_in_lockstep_swings_the_dc_pendulum_up():
+    """The learner of the single-environment test above on 8 copies in lockstep (`VectorEnv`,
+    batched physics, 8 new and 160 replayed transitions per step): after 40 episodes (24 000
+    transitions, twice the single environment's budget: a batch's updates share one step) its
+    greedy policy swings up
+    (measured: from 24 episodes, ~2.5 s wall); with the TD error's sign flipped it does not."""
+    def train(q_class):
+        vector = VectorEnv("dcsc_pendulum", "swingup", list(range(8)))
+        learner = ERQLearning(ERQLearningParams(**ER_PARAMS), vector.problem, np.random.default_rng(0))
+        learner.q = q_class(learner.q.basis, len(learner.actions))
+        observations, episodes = vector.reset(), 0
+        while episodes < 40:
+            observations, done = train_step(vector, learner, observations)
+            episodes += int(done.sum())
+        env = suite.load("dcsc_pendulum", "swingup", {"random": 0})
+        result = run_episode(env, learner, explore=False, learn=False, discount=0.98, hold_steps=ONE_SECOND,
+                             record=True)
+        return swung_up(result, np.array(result.trajectory.states))
+
+    assert train(LinearQ)
+    try:
+        assert not train(FlippedTD)
+    except LearnerDiverged as err:                   # the batched loop has no episode wrapper
+        assert "ERQLearning" in str(err)
 
 
 # --- online LSPI -----------------------------------------------------------------------------

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import controllers
-from controllers.tabular.batch import TransitionBatch
+from controllers.base import TransitionBatch
 from rlbench.mdp import cleaning_robot, gridworld
 from rlbench.studies import time_to_learn
 from rlbench.studies.tabular_bench import random_walk
@@ -77,7 +77,7 @@ def test_on_policy_and_trace_learners_refuse_batches(name, params):
 
 
 def test_bad_batch_is_a_clear_error():
-    with pytest.raises(ValueError, match="every field must be one"):
+    with pytest.raises(ValueError, match="same leading length N"):
         TransitionBatch(np.array([1, 2]), np.array([0]), np.array([0.0]), np.array([1]), np.array([False]))
 
 

@@ -6,6 +6,9 @@ batch of the new transition plus `replays_per_step` stored ones drawn uniformly 
 The batch is updated at once from the same parameters: the lectures' n sequential replays as one
 vectorised step. With a linear basis (triangular, RBF, tiles) this is approximate Q-learning
 with ER; with `approximator: {kind: network}` and a target network it is DQN (Mnih et al. 2015).
+`act_batch` and `update_batch` take N environment copies in lockstep (`rlbench.vector`): their N
+new transitions and N x n replays in one step. A TD error far beyond any discounted return
+(`DIVERGENCE_FACTOR`) raises `LearnerDiverged` before Q overflows.
 
 Acting: epsilon-greedy (or softmax) over the discrete actions, the rate constant or scheduled
 per step or per trial (`controllers.exploration`, `controllers.schedules`). `reward_scale`
@@ -23,10 +26,12 @@ from controllers.approximate.common import ApproximateParams, DiscreteQControlle
 from controllers.approximate.qfunctions import LinearQ, NetworkQ
 from controllers.approximate.replay import ReplayBuffer
 from controllers.approximators import NetworkConfig, QApproximatorConfig
-from controllers.base import Transition
+from controllers.base import LearnerDiverged, Transition, TransitionBatch
 from controllers.exploration import EpsilonGreedy, Exploration
 from controllers.registry import register
 from controllers.schedules import Schedule, scalar_value
+
+DIVERGENCE_FACTOR = 10.0   # TD errors beyond this many times max|r| / (1 - gamma) mean divergence
 
 
 class ERQLearningParams(ApproximateParams):
@@ -76,42 +81,84 @@ class ERQLearning(DiscreteQController):
         if params.target_update_every:
             self.q.keep_target()
         self.buffer = ReplayBuffer(params.buffer_size, self.box.dim)
+        self.reward_bound = 0.0      # max |r| seen (scaled), for the divergence check
 
     def q_values(self, states: np.ndarray) -> np.ndarray:
         return self.q.values(states) / self.params.reward_scale
 
+    def act_batch(self, observations: np.ndarray, explore: bool) -> np.ndarray:
+        """The actions for N copies' states (N, d): greedy, or the exploration policy's (drawn
+        for the whole batch at once); (N, action_dim) values ((N,) indices for a discrete spec)."""
+        q = self.q_values(np.asarray(observations, dtype=np.float64))
+        if not np.isfinite(q).all():
+            raise LearnerDiverged(f"{type(self).__name__}: non-finite Q-values (learning step {self.steps}): "
+                                  "learning diverged")
+        if explore:
+            indices = self.exploration.select(q, self.steps, self.trials, self.rng)
+        else:
+            indices = np.argmax(q, axis=1)
+        return self.actions.actions_at(np.atleast_1d(indices))
+
     def update(self, transition: Transition) -> dict[str, float]:
+        """Learn from one transition: `update_batch` of a batch of one."""
+        return self.update_batch(TransitionBatch(
+            np.asarray(transition.observation, dtype=np.float64)[None, :], np.asarray(transition.action)[None, ...],
+            np.array([transition.reward]), np.asarray(transition.next_observation, dtype=np.float64)[None, :],
+            np.array([transition.terminal])))
+
+    def update_batch(self, batch: TransitionBatch) -> dict[str, float]:
+        """Learn from N transitions at once (N environment copies in lockstep): all join the
+        database, and one TD step updates them together with N x `replays_per_step` replayed
+        ones, so the replays per collected transition stay as configured. The step and target
+        counters advance by N. A batch of one is the single-environment update, bit for bit."""
         p = self.params
-        action = self.actions.index_of(transition.action)
-        state = np.asarray(transition.observation, dtype=np.float64)
-        slot = self.buffer.add(state, action, p.reward_scale * transition.reward,
-                               np.asarray(transition.next_observation, dtype=np.float64), transition.terminal)
-        slots, weights = self._draw(slot)
+        n = len(batch)
+        rewards = p.reward_scale * np.asarray(batch.rewards, dtype=np.float64)
+        self.reward_bound = max(self.reward_bound, float(np.abs(rewards).max()))
+        newest = self.buffer.add(np.asarray(batch.observations, dtype=np.float64), self.actions.indices_of(batch.actions),
+                                 rewards, np.asarray(batch.next_observations, dtype=np.float64), batch.terminals)
+        slots, weights = self._draw(newest)
         states, actions, rewards, next_states, continues = self.buffer.batch(slots)
         alpha = scalar_value(p.learning_rate, self.steps, self.trials)
         delta = self.q.step(states, actions, rewards, next_states, continues, self.gamma, alpha, weights)
         self.check_finite("after a replay update", changed_only=True)
+        self._check_bounded(delta)
         if p.sampling == "prioritized":
             self.buffer.set_priorities(slots, delta)
-        self.steps += 1
-        if p.target_update_every and self.steps % p.target_update_every == 0:
+        before, self.steps = self.steps, self.steps + n
+        if p.target_update_every and self.steps // p.target_update_every > before // p.target_update_every:
             self.q.sync_target()
-        return {"td_error": float(abs(delta[0])) / p.reward_scale}
+        return {"td_error": float(np.abs(delta[:n]).mean()) / p.reward_scale}
 
-    def _draw(self, newest: int) -> tuple[np.ndarray, np.ndarray | None]:
-        """The batch: the newest transition, then `replays_per_step` stored ones (after warm-up)."""
+    def _check_bounded(self, delta: np.ndarray) -> None:
+        """Raise `LearnerDiverged` when a TD error exceeds DIVERGENCE_FACTOR x max|r| / (1 - gamma)
+        (max|r|: the largest reward seen). Every discounted return is within max|r| / (1 - gamma),
+        so TD errors far beyond it mean Q is running away, as off-policy bootstrapping with a
+        linear basis can, long before it overflows to inf."""
+        limit = DIVERGENCE_FACTOR * self.reward_bound / (1.0 - self.gamma)
+        largest = float(np.abs(delta).max())
+        if largest > limit:
+            raise LearnerDiverged(
+                f"{type(self).__name__}: a TD error of {largest:.3g} exceeds {DIVERGENCE_FACTOR:g} x max|r| / "
+                f"(1 - gamma) = {limit:.3g} (learning step {self.steps}, trial {self.trials}): Q is running away; "
+                "use a target network (target_update_every) or a lower learning rate")
+
+    def _draw(self, newest: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """The batch: the newest transitions, then `replays_per_step` stored ones per newest one
+        (after warm-up)."""
         p = self.params
         if p.replays_per_step == 0 or len(self.buffer) < max(p.warmup_steps, 1):
-            return np.array([newest]), None
+            return newest, None
+        count = p.replays_per_step * len(newest)
         if p.sampling == "uniform":
-            return np.concatenate([[newest], self.buffer.sample_uniform(p.replays_per_step, self.rng)]), None
-        replayed, weights = self.buffer.sample_prioritized(p.replays_per_step, self.rng, p.priority_exponent,
-                                                           p.importance_exponent)
-        return np.concatenate([[newest], replayed]), np.concatenate([[1.0], weights])
+            return np.concatenate([newest, self.buffer.sample_uniform(count, self.rng)]), None
+        replayed, weights = self.buffer.sample_prioritized(count, self.rng, p.priority_exponent, p.importance_exponent)
+        return np.concatenate([newest, replayed]), np.concatenate([np.ones(len(newest)), weights])
 
     def state_dict(self) -> dict[str, Any]:
-        return {**super().state_dict(), "buffer": self.buffer.state_dict()}
+        return {**super().state_dict(), "buffer": self.buffer.state_dict(), "reward_bound": self.reward_bound}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         super().load_state_dict(state)
         self.buffer.load_state_dict(state["buffer"])
+        self.reward_bound = float(state["reward_bound"])

@@ -34,15 +34,20 @@ class ReplayBuffer:
     def __len__(self) -> int:
         return self.size
 
-    def add(self, state, action: int, reward: float, next_state, terminal: bool) -> int:
-        """Store one transition; returns its slot."""
-        slot = self.cursor
-        self.states[slot], self.actions[slot], self.rewards[slot] = state, action, reward
-        self.next_states[slot], self.continues[slot] = next_state, 0.0 if terminal else 1.0
-        self.priorities[slot] = self.max_priority
-        self.cursor = (self.cursor + 1) % self.capacity
-        self.size = min(self.size + 1, self.capacity)
-        return slot
+    def add(self, states, actions, rewards, next_states, terminals) -> np.ndarray:
+        """Store N transitions ((N, state_dim) states, (N,) the rest), overwriting the oldest when
+        full; returns their slots (N,), in order."""
+        n = len(rewards)
+        if n > self.capacity:
+            raise ValueError(f"replay buffer: {n} transitions at once exceed its capacity {self.capacity}")
+        slots = (self.cursor + np.arange(n)) % self.capacity
+        self.states[slots], self.actions[slots], self.rewards[slots] = states, actions, rewards
+        self.next_states[slots] = next_states
+        self.continues[slots] = 1.0 - np.asarray(terminals, dtype=np.float64)
+        self.priorities[slots] = self.max_priority
+        self.cursor = int((self.cursor + n) % self.capacity)
+        self.size = min(self.size + n, self.capacity)
+        return slots
 
     def sample_uniform(self, n: int, rng: np.random.Generator) -> np.ndarray:
         return rng.integers(self.size, size=n)

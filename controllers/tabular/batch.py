@@ -1,7 +1,7 @@
-"""Batches of tabular transitions (from N environment copies stepped in lockstep) and the
-Jacobi-style grouped update the batched learners share.
+"""The Jacobi-style grouped update the batched tabular learners share (their batches are
+`controllers.base.TransitionBatch`es: one transition per environment copy).
 
-A `TransitionBatch` holds one transition per copy as arrays. `grouped_targets` collects the
+`grouped_targets` collects the
 targets of a batch per (x, u) pair; `move_toward_targets` then moves every pair in the batch
 at once from the Q before the batch (a Jacobi sweep): a pair that occurs k times moves k
 updates toward the mean of its targets, Q <- T + (1 - alpha)^k (Q - T), and a pair that occurs
@@ -10,30 +10,7 @@ equals the learner's single `update` bit for bit.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-
-
-@dataclass(frozen=True)
-class TransitionBatch:
-    """N transitions: (N,) int states x, actions u, float rewards r, int next states x', and
-    bool terminals (a true terminal x', not a time-limit cut)."""
-
-    observations: np.ndarray
-    actions: np.ndarray
-    rewards: np.ndarray
-    next_observations: np.ndarray
-    terminals: np.ndarray
-
-    def __post_init__(self):
-        shapes = {name: np.shape(getattr(self, name)) for name in
-                  ("observations", "actions", "rewards", "next_observations", "terminals")}
-        if len(set(shapes.values())) != 1 or len(shapes["rewards"]) != 1:
-            raise ValueError(f"TransitionBatch: every field must be one (N,) array; got shapes {shapes}")
-
-    def __len__(self) -> int:
-        return len(self.rewards)
 
 
 def grouped_targets(keys: np.ndarray, targets: np.ndarray, size: int) -> tuple[np.ndarray, ...]:

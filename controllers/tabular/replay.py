@@ -21,9 +21,9 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field
 
-from controllers.base import Transition
+from controllers.base import Transition, TransitionBatch
 from controllers.registry import register
-from controllers.tabular.batch import TransitionBatch, grouped_targets
+from controllers.tabular.batch import grouped_targets
 from controllers.tabular.online import OnlineParams
 from controllers.tabular.td import QLearning
 

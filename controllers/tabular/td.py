@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import Transition
+from controllers.base import Transition, TransitionBatch
 from controllers.registry import register
-from controllers.tabular.batch import TransitionBatch, move_toward_targets
+from controllers.tabular.batch import move_toward_targets
 from controllers.tabular.online import GreedyBootstrap, OnlineLearner, OnPolicyBootstrap
 
 

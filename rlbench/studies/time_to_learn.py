@@ -22,7 +22,7 @@ from typing import Any, Callable
 import numpy as np
 
 import controllers
-from controllers.tabular.batch import TransitionBatch
+from controllers.base import TransitionBatch
 from rlbench import suite
 from rlbench.studies.tabular_loop import optimal_from_starts, optimal_q, run_episode
 from rlbench.vector import VectorEnv
@@ -81,7 +81,7 @@ def first_met(run_dir: Path, metric: str, threshold: float) -> tuple[int, float]
 
 def runner_experiment(path: str, seed: int, root: Path) -> tuple[int, float] | None:
     """Trains experiment `path` with `seed` (evaluating after every episode; no recording or
-    video) in a run under `root`, then `first_met` on its criterion."""
+    video) in a run under `root`, then `first_met` on its criterion (for the offline learners)."""
     from rlbench import config as config_lib
     from rlbench.experiment import Run
     config = config_lib.load(path, [f"seed={seed}", "training.eval_every=1", "recording.enabled=false",
@@ -208,19 +208,76 @@ def summary(results: list[tuple[int, float] | None]) -> dict[str, Any]:
     return row
 
 
-def runner_time_to_learn(seeds: int = 5) -> dict[str, dict[str, Any]]:
+def experiment_time_to_learn(path: str, seed: int, copies: int | None = None) -> tuple[int, float] | None:
+    """(env steps over all copies, training wall s) until experiment `path` with `seed` meets
+    its success criterion at an evaluation, or None within its training episodes.
+
+    copies None: one Environment and the runner's episode loop (`rlbench.episode.run_episode`),
+    evaluated after every episode. copies N: N copies in lockstep (`VectorEnv`, copy i seeded
+    `seed_for(seed, TRAIN_ENV, i)`) through `act_batch`/`update_batch`, evaluated each time N more
+    episodes have finished. The environment, controller and evaluation seeds are the runner's,
+    so copies None reproduces `runner_experiment`'s steps. Wall s count acting, stepping and
+    learning, not the evaluations."""
+    from rlbench import config as config_lib
+    from rlbench.experiment import CONTROLLER, EVAL_ENV, TRAIN_ENV, evaluate, hold_steps_of, make_env, seed_for
+    from rlbench.episode import run_episode as run_runner_episode
+    from rlbench.problem import describe
+
+    config = config_lib.load(path, [f"seed={seed}"])
+    if copies is None:
+        env = make_env(config, seed_for(seed, TRAIN_ENV))
+        problem = describe(env)
+    else:
+        vector = VectorEnv(config.task.domain, config.task.name, [seed_for(seed, TRAIN_ENV, i) for i in range(copies)],
+                           config.task.kwargs)
+        env, problem = vector.envs[0], vector.problem
+        observations = vector.reset()
+    learner = controllers.build(config.controller.name, config.controller.params, problem,
+                                np.random.default_rng(seed_for(seed, CONTROLLER)))
+    hold_steps, criterion = hold_steps_of(config, env), config.success
+    episodes = steps = evaluations = 0
+    wall = 0.0
+    while episodes < config.training.episodes:
+        start = time.perf_counter()
+        if copies is None:
+            steps += run_runner_episode(env, learner, explore=True, learn=True, discount=problem.discount,
+                                        hold_steps=hold_steps).length
+            episodes += 1
+        else:
+            finished = 0
+            while finished < copies:
+                observations, done = train_step(vector, learner, observations)
+                steps, finished = steps + copies, finished + int(done.sum())
+            episodes += finished
+        wall += time.perf_counter() - start
+        figures, _ = evaluate(config, learner, config.evaluation.episodes, seed_for(seed, EVAL_ENV, evaluations),
+                              hold_steps, problem.discount)
+        evaluations += 1
+        if figures[criterion.metric] >= criterion.threshold:
+            return steps, wall
+    return None
+
+
+def runner_time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8,)) -> dict[str, dict[str, Any]]:
     """{label: {setting: summary}} of `RUNNER_EXPERIMENTS` over `seeds` seeds (runs in a
-    temporary directory). Setting "1 env": an online learner, its env steps and training wall s
-    at the first evaluation meeting its criterion; "offline": a model-based learner evaluated
-    once after `prepare`, its model transitions and the run's wall s."""
+    temporary directory). An online learner: "1 env" and "N=k vector" for each of `copies`
+    (`experiment_time_to_learn`: env steps and training wall s to the first evaluation meeting
+    its criterion). A model-based learner: "offline", evaluated once after `prepare`, its model
+    transitions and the run's wall s."""
     from rlbench import config as config_lib
     table = {}
     with tempfile.TemporaryDirectory() as root:
         for path in RUNNER_EXPERIMENTS:
             config = config_lib.load(path)
-            setting = "1 env" if config.training.episodes else "offline (model transitions)"
             label = f"{config.task.domain}/{config.task.name} {config.controller.name} ({path})"
-            table[label] = {setting: summary([runner_experiment(path, seed, Path(root)) for seed in range(seeds)])}
+            if not config.training.episodes:
+                table[label] = {"offline (model transitions)": summary(
+                    [runner_experiment(path, seed, Path(root)) for seed in range(seeds)])}
+                continue
+            table[label] = {"1 env": summary([experiment_time_to_learn(path, seed) for seed in range(seeds)])}
+            for n in copies:
+                table[label][f"N={n} vector"] = summary([experiment_time_to_learn(path, seed, n)
+                                                         for seed in range(seeds)])
     return table
 
 
@@ -243,7 +300,7 @@ def time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8, 64), sb3: bool |
                 row[name] = summary([sb3_dqn(case, seed, settings, budget[case.domain]) for seed in range(seeds)])
         table[case.label] = row
     if runner:
-        table.update(runner_time_to_learn(seeds))
+        table.update(runner_time_to_learn(seeds, copies[:1]))
     return table
 
 
