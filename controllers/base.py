@@ -200,16 +200,20 @@ class Controller:
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.rng.bit_generator.state = state["rng"]
 
-    def save(self, path: str | Path) -> None:
+    def save(self, path: str | Path, **extra: Any) -> None:
+        """Write the state to `path` in one atomic replace (an interrupted save never leaves a
+        half-written checkpoint); `extra` entries (picklable) travel in the same file."""
         path = Path(path)
         tmp = path.with_suffix(path.suffix + ".tmp")
         with open(tmp, "wb") as f:
-            pickle.dump({"class": type(self).__name__, "state": self.state_dict()}, f, protocol=5)
-        tmp.replace(path)  # atomic: an interrupted save never leaves a half-written checkpoint
+            pickle.dump({**extra, "class": type(self).__name__, "state": self.state_dict()}, f, protocol=5)
+        tmp.replace(path)
 
-    def load(self, path: str | Path) -> None:
+    def load(self, path: str | Path) -> dict[str, Any]:
+        """Restore the state saved at `path`; returns the file's `extra` entries."""
         with open(path, "rb") as f:
             blob = pickle.load(f)
         if blob["class"] != type(self).__name__:
             raise ValueError(f"checkpoint {path} holds a {blob['class']}, not a {type(self).__name__}")
         self.load_state_dict(blob["state"])
+        return {key: value for key, value in blob.items() if key not in ("class", "state")}

@@ -25,6 +25,10 @@ from rlbench.episode import EpisodeResult, SimulationDiverged, run_episode
 from rlbench.problem import control_timestep, describe, random_state, set_random_state
 
 CHECKPOINT = "checkpoint"
+LATEST = "latest.pkl"        # the checkpoint: controller, loop position, training env generator
+RUNNER_JSON = "runner.json"  # a readable copy of the loop position
+RUNNER_STATE = ("episode", "env_steps", "wall_s", "evaluations", "prepared", "prepare_figures", "best_return",
+                "last_eval", "resumes")
 
 
 def seed_for(seed: int, *stream: int) -> int:
@@ -125,18 +129,22 @@ class Run:
         run_dir = Path(run_dir)
         raw = config_lib.apply_overrides(rundir.read_config(run_dir), list(overrides))
         run = cls(config_lib.validate(raw), run_dir, quiet)
-        state_path = run_dir / CHECKPOINT / "runner.json"
-        if state_path.is_file():
-            run._restore(rundir.read_json(state_path))
+        if (run_dir / CHECKPOINT / LATEST).is_file():
+            run._restore()
         return run
 
-    def _restore(self, state: dict[str, Any]) -> None:
-        for key in ("episode", "env_steps", "wall_s", "evaluations", "prepared", "prepare_figures",
-                    "best_return", "last_eval", "resumes"):
-            setattr(self, key, state[key])
+    def _restore(self) -> None:
+        """The controller, the loop position and the training environment's generator, all from
+        `latest.pkl` (checkpoints before they shared one file: runner.json and env_random.pkl)."""
+        directory = self.run_dir / CHECKPOINT
+        extra = self.controller.load(directory / LATEST)
+        if "runner" not in extra:
+            extra = {"runner": rundir.read_json(directory / RUNNER_JSON),
+                     "env_random": rundir.load_pickle(directory / "env_random.pkl")}
+        for key in RUNNER_STATE:
+            setattr(self, key, extra["runner"][key])
         self.resumes += 1
-        self.controller.load(self.run_dir / CHECKPOINT / "latest.pkl")
-        set_random_state(self.env, rundir.load_pickle(self.run_dir / CHECKPOINT / "env_random.pkl"))
+        set_random_state(self.env, extra["env_random"])
         self.restored = True
 
     def _drop_rows_after_the_checkpoint(self) -> None:
@@ -240,18 +248,17 @@ class Run:
             self.controller.save(self.run_dir / CHECKPOINT / "best.pkl")
 
     def _checkpoint(self) -> None:
-        """Save the controller, the training environment's random state and the loop position.
+        """Save the controller, the training environment's random state and the loop position
+        in ONE file (`latest.pkl`, one atomic replace: an interrupted save leaves the previous
+        checkpoint whole), then a readable copy of the loop position (`runner.json`).
 
         Checkpoints fall between episodes, so the environment's physics state is not needed:
         the next episode starts with a reset drawn from the restored generator.
         """
         directory = self.run_dir / CHECKPOINT
-        self.controller.save(directory / "latest.pkl")
-        rundir.save_pickle(directory / "env_random.pkl", random_state(self.env))
-        rundir.write_json(directory / "runner.json", {
-            "episode": self.episode, "env_steps": self.env_steps, "wall_s": self.wall_s,
-            "evaluations": self.evaluations, "prepared": self.prepared, "prepare_figures": self.prepare_figures,
-            "best_return": self.best_return, "last_eval": self.last_eval, "resumes": self.resumes})
+        position = {key: getattr(self, key) for key in RUNNER_STATE}
+        self.controller.save(directory / LATEST, runner=position, env_random=random_state(self.env))
+        rundir.write_json(directory / RUNNER_JSON, position)
 
     def _summarise(self, status: str, error: str | None = None) -> dict[str, Any]:
         cfg = self.config.success

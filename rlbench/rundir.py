@@ -4,7 +4,8 @@
       config.yaml     resolved config + package versions, git commit, seed
       metrics.csv     one row per training episode
       eval.csv        one row per evaluation
-      checkpoint/     latest.pkl, best.pkl (controller), runner.json (loop position), env_random.pkl
+      checkpoint/     latest.pkl (controller + loop position + training env generator, one atomic file),
+                      best.pkl (controller of the best evaluation), runner.json (readable loop position)
       recording.rrd   rerun recording (resumed runs add recording-resume<k>.rrd)
       video.mp4       off-screen rendered evaluation episode(s)
       summary.json    final figures and the success criterion

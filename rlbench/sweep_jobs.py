@@ -58,7 +58,7 @@ def run_job(job: Job) -> dict[str, Any]:
     label, seed, run_dir, status (completed / diverged / failed), success, wall_s, error."""
     from rlbench import config as config_lib
     from rlbench.episode import SimulationDiverged
-    from rlbench.experiment import CHECKPOINT, Run
+    from rlbench.experiment import CHECKPOINT, LATEST, Run
 
     run_dir = Path(job.run_dir)
     result: dict[str, Any] = {"label": job.label, "seed": job.seed, "run_dir": job.run_dir, "success": False,
@@ -66,7 +66,7 @@ def run_job(job: Job) -> dict[str, Any]:
     started = time.perf_counter()
     (run_dir / FAILURE_FILE).unlink(missing_ok=True)
     try:
-        if (run_dir / CHECKPOINT / "runner.json").is_file():
+        if (run_dir / CHECKPOINT / LATEST).is_file():
             run = Run.open(run_dir, quiet=True)
         else:  # never checkpointed: whatever an interrupted first attempt left is not resumable
             shutil.rmtree(run_dir, ignore_errors=True)

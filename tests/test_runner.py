@@ -130,6 +130,43 @@ def test_a_run_killed_before_its_first_checkpoint_starts_again_without_duplicate
     assert strip(_csv(tmp_path / "killed" / "metrics.csv")) == strip(_csv(tmp_path / "whole" / "metrics.csv"))
 
 
+@pytest.mark.parametrize("crash", ["before the checkpoint file's replace", "after it, before runner.json"])
+def test_a_run_killed_while_checkpointing_resumes_from_a_whole_checkpoint(crash, tmp_path, monkeypatch):
+    """The checkpoint is one file written by one atomic replace: killed before the replace, the
+    previous checkpoint (episode 4) is whole; killed after it, the new one (8) is, even though
+    the readable runner.json is still the old one. Either way the resumed run equals an
+    uninterrupted one."""
+    whole = Run.create(config_lib.validate(LEARNER), tmp_path / "whole", tmp_path, quiet=True)
+    whole.train()
+    run = Run.create(config_lib.validate(LEARNER), tmp_path / "killed", tmp_path, quiet=True)
+    calls = []
+
+    def killed_at_the_second(name, original):
+        def wrapped(path, *args):
+            if Path(path).name == name:
+                calls.append(name)
+                if len(calls) == 2:      # the checkpoint after episode 8
+                    raise SystemExit("killed")
+            return original(path, *args)
+        return wrapped
+
+    if crash.startswith("before"):
+        monkeypatch.setattr(Path, "replace", killed_at_the_second("latest.pkl.tmp", Path.replace))
+    else:
+        monkeypatch.setattr(experiment.rundir, "write_json",
+                            killed_at_the_second("runner.json", experiment.rundir.write_json))
+    with pytest.raises(SystemExit):
+        run.train()
+    monkeypatch.undo()
+    expected_episode = 4 if crash.startswith("before") else 8
+    assert json.loads((tmp_path / "killed" / "checkpoint" / "runner.json").read_text())["episode"] == 4
+    resumed = Run.open(tmp_path / "killed", quiet=True)
+    assert resumed.episode == expected_episode
+    resumed.train()
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
+    assert strip(_csv(tmp_path / "killed" / "metrics.csv")) == strip(_csv(tmp_path / "whole" / "metrics.csv"))
+
+
 def test_existing_run_directory_is_not_overwritten(tmp_path):
     config = _write(tmp_path, {**LEARNER, "training": {"episodes": 1}})
     assert main(["train", str(config), "--out", str(tmp_path / "r"), "--quiet"]) == 0

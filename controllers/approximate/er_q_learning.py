@@ -161,4 +161,5 @@ class ERQLearning(DiscreteQController):
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         super().load_state_dict(state)
         self.buffer.load_state_dict(state["buffer"])
-        self.reward_bound = float(state["reward_bound"])
+        # checkpoints from before the divergence check: the largest reward still in the database
+        self.reward_bound = float(state.get("reward_bound", np.abs(self.buffer.rewards[:len(self.buffer)]).max(initial=0.0)))
