@@ -35,6 +35,10 @@ class TrainingConfig(Section):
     episodes: int = Field(0, ge=0, description="training episodes; 0 for a controller that does not learn online")
     eval_every: int = Field(10, ge=1, description="evaluate every N training episodes, and at the end")
     checkpoint_every: int = Field(10, ge=1, description="save the latest state every N training episodes")
+    final_policy: Literal["latest", "best"] = Field(
+        "latest", description="the policy the run delivers, judged by the final evaluation, the video and "
+                              "summary.json: the last one trained, or the one whose evaluation had the best mean "
+                              "return (checkpoint/best.pkl), judged again on fresh evaluation episodes")
 
 
 class EvaluationConfig(Section):

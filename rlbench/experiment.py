@@ -28,7 +28,7 @@ CHECKPOINT = "checkpoint"
 LATEST = "latest.pkl"        # the checkpoint: controller, loop position, training env generator
 RUNNER_JSON = "runner.json"  # a readable copy of the loop position
 RUNNER_STATE = ("episode", "env_steps", "wall_s", "evaluations", "prepared", "prepare_figures", "best_return",
-                "last_eval", "resumes")
+                "best_episode", "last_eval", "resumes")
 
 
 def seed_for(seed: int, *stream: int) -> int:
@@ -95,6 +95,7 @@ class Run:
         self.prepared = False
         self.prepare_figures: dict[str, float] = {}
         self.best_return = -math.inf
+        self.best_episode: int | None = None   # the training episodes before the best evaluation
         self.last_eval: dict[str, float] | None = None
         self.resumes = 0
         self.restored = False      # from a checkpoint
@@ -141,8 +142,8 @@ class Run:
         if "runner" not in extra:
             extra = {"runner": rundir.read_json(directory / RUNNER_JSON),
                      "env_random": rundir.load_pickle(directory / "env_random.pkl")}
-        for key in RUNNER_STATE:
-            setattr(self, key, extra["runner"][key])
+        for key in RUNNER_STATE:   # best_episode: absent from checkpoints made before it was kept
+            setattr(self, key, extra["runner"].get(key) if key == "best_episode" else extra["runner"][key])
         self.resumes += 1
         set_random_state(self.env, extra["env_random"])
         self.restored = True
@@ -195,10 +196,10 @@ class Run:
             self._checkpoint()
             self.metrics.ensure_exists()
             artifacts.finish(self.controller, self.metrics.rows(), self.evals.rows())
+            delivered, judged, video_seed = self._delivered_policy()
             if cfg.video.enabled:  # the final evaluation's episodes, seen again
-                artifacts.render_video(self.controller, make_env(cfg, seed_for(cfg.seed, EVAL_ENV, self.evaluations - 1), evaluation=True),
-                                       self.hold_steps)
-            return self._summarise(status="completed")
+                artifacts.render_video(delivered, make_env(cfg, video_seed, evaluation=True), self.hold_steps)
+            return self._summarise(status="completed", judged=judged)
         except SimulationDiverged as err:
             self.wall_s = wall_before + time.perf_counter() - started
             summary = self._summarise(status="diverged", error=str(err))
@@ -244,7 +245,7 @@ class Run:
         self.last_eval = row
         artifacts.log_evaluation(self.evaluations - 1, self.episode, row, results[0].trajectory)
         if figures["mean_return"] > self.best_return:
-            self.best_return = figures["mean_return"]
+            self.best_return, self.best_episode = figures["mean_return"], self.episode
             self.controller.save(self.run_dir / CHECKPOINT / "best.pkl")
 
     def _checkpoint(self) -> None:
@@ -260,9 +261,25 @@ class Run:
         self.controller.save(directory / LATEST, runner=position, env_random=random_state(self.env))
         rundir.write_json(directory / RUNNER_JSON, position)
 
-    def _summarise(self, status: str, error: str | None = None) -> dict[str, Any]:
+    def _delivered_policy(self) -> tuple[controllers.Controller, dict[str, Any], int]:
+        """(the policy the run delivers, its final evaluation's figures, that evaluation's seed).
+
+        `training.final_policy: latest`: the trained controller and its last evaluation. `best`:
+        the controller of the best evaluation (`best.pkl`), judged once more on fresh episodes
+        (the next evaluation seed), so its figures are not the ones it was picked by."""
+        if self.config.training.final_policy == "latest" or self.best_episode is None:
+            return self.controller, {**(self.last_eval or {}), "policy": "latest"}, \
+                seed_for(self.config.seed, EVAL_ENV, self.evaluations - 1)
+        best = copy.deepcopy(self.controller)
+        best.load(self.run_dir / CHECKPOINT / "best.pkl")
+        seed = seed_for(self.config.seed, EVAL_ENV, self.evaluations)
+        figures, _ = evaluate(self.config, best, self.config.evaluation.episodes, seed, self.hold_steps,
+                              self.problem.discount)
+        return best, {**figures, "policy": f"best (the evaluation after training episode {self.best_episode})"}, seed
+
+    def _summarise(self, status: str, error: str | None = None, judged: dict[str, Any] | None = None) -> dict[str, Any]:
         cfg = self.config.success
-        final = self.last_eval or {}
+        final = judged if judged is not None else (self.last_eval or {})
         value = final.get(cfg.metric)
         summary = {
             "experiment": self.config.name,
@@ -281,6 +298,8 @@ class Run:
                           f"{cfg.hold_seconds} s)"),
             "success": bool(status == "completed" and value is not None and value >= cfg.threshold),
         }
+        if judged is not None:
+            summary["final_policy"] = judged["policy"]
         if error:
             summary["error"] = error
         rundir.write_json(self.run_dir / "summary.json", summary)

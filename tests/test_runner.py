@@ -1,4 +1,5 @@
 """`rlbench train` end to end: every file of the run directory, resume, recording and video read back."""
+import copy
 import csv
 import json
 import subprocess
@@ -165,6 +166,29 @@ def test_a_run_killed_while_checkpointing_resumes_from_a_whole_checkpoint(crash,
     resumed.train()
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
     assert strip(_csv(tmp_path / "killed" / "metrics.csv")) == strip(_csv(tmp_path / "whole" / "metrics.csv"))
+
+
+@pytest.mark.parametrize("final_policy", ["latest", "best"])
+def test_the_delivered_policy_is_the_one_judged_in_the_summary(final_policy, tmp_path):
+    """latest: the summary holds the last evaluation. best: the controller of the evaluation with
+    the best mean return (the first such), judged again on the next evaluation seed."""
+    config = config_lib.validate({**LEARNER, "training": {**LEARNER["training"], "final_policy": final_policy}})
+    run = Run.create(config, tmp_path / final_policy, tmp_path, quiet=True)
+    summary = run.train()
+    evals = _csv(tmp_path / final_policy / "eval.csv")
+    if final_policy == "latest":
+        assert summary["final_policy"] == "latest"
+        assert summary["eval_mean_return"] == float(evals[-1]["mean_return"])
+        return
+    best_row = max(evals, key=lambda row: float(row["mean_return"]))
+    assert summary["final_policy"] == f"best (the evaluation after training episode {best_row['episode']})"
+    judge = copy.deepcopy(run.controller)
+    judge.load(tmp_path / final_policy / "checkpoint" / "best.pkl")
+    figures, _ = experiment.evaluate(config, judge, config.evaluation.episodes,
+                                     experiment.seed_for(config.seed, experiment.EVAL_ENV, run.evaluations),
+                                     run.hold_steps, run.problem.discount)
+    assert summary["eval_mean_return"] == figures["mean_return"]
+    assert summary["eval_success_rate"] == figures["success_rate"]
 
 
 def test_existing_run_directory_is_not_overwritten(tmp_path):
