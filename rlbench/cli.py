@@ -101,9 +101,13 @@ def _train(args) -> int:
             raise config_lib.ConfigError("train: give a CONFIG (an experiment YAML) or --resume RUN_DIR")
         overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
         run = Run.create(config_lib.load(args.config, overrides), args.out, args.runs, quiet=args.quiet)
-    summary = run.train()
+    summary = run.train(stop_on_signal=True)
     print(json.dumps(summary, indent=2))
     print(f"run directory: {run.run_dir}")
+    if summary["status"] == "interrupted":
+        print(f"rlbench train: interrupted after training episode {summary['episodes']}; checkpoint saved there "
+              f"(resume with --resume {run.run_dir})", file=sys.stderr)
+        return 130
     return 0
 
 

@@ -23,6 +23,7 @@ from rlbench import rundir
 from rlbench.artifacts import RunArtifacts
 from rlbench.episode import EpisodeResult, SimulationDiverged, run_episode
 from rlbench.problem import control_timestep, describe, random_state, set_random_state
+from rlbench.stopping import StopRequests
 
 CHECKPOINT = "checkpoint"
 LATEST = "latest.pkl"        # the checkpoint: controller, loop position, training env generator
@@ -159,54 +160,63 @@ class Run:
         self._logs_trimmed = True
 
     # --- the loop ---------------------------------------------------------------------------
-    def train(self) -> dict[str, Any]:
-        """Train to the configured number of episodes (from wherever the run stands), evaluate, summarise."""
+    def train(self, stop_on_signal: bool = False) -> dict[str, Any]:
+        """Train to the configured number of episodes (from wherever the run stands), evaluate, summarise.
+
+        With `stop_on_signal` (the CLI), a SIGINT/SIGTERM stops the run at the next episode
+        boundary with a checkpoint there and status "interrupted" (`rlbench.stopping`)."""
         cfg = self.config
         artifacts = RunArtifacts(self.run_dir, self.env, self.problem, cfg, resume_index=self.resumes)
         started = time.perf_counter()
         wall_before = self.wall_s
         self._drop_rows_after_the_checkpoint()
-        try:
-            if not self.prepared:
-                self._prepare()
-                self.prepared = True
-                artifacts.log_snapshots(self.controller, self.episode)
-            bar = tqdm(total=cfg.training.episodes, initial=self.episode, desc=cfg.name, unit="ep",
-                       disable=self.quiet or cfg.training.episodes == 0, dynamic_ncols=True)
-            while self.episode < cfg.training.episodes:
-                record = cfg.recording.enabled and self.episode % cfg.recording.every == 0
-                result = run_episode(self.env, self.controller, explore=True, learn=self.controller.learns,
-                                     discount=self.problem.discount, hold_steps=self.hold_steps, record=record)
-                self.env_steps += result.length
-                self.wall_s = wall_before + time.perf_counter() - started
-                self._log_training_episode(result, artifacts)
-                self.episode += 1
-                bar.update(1)
-                bar.set_postfix(steps=self.env_steps, ret=f"{result.episode_return:.3g}",
-                                sps=f"{self.env_steps / max(self.wall_s, 1e-9):.0f}")
-                if self.episode % cfg.training.eval_every == 0 or self.episode == cfg.training.episodes:
-                    self._evaluate(artifacts)
+        with StopRequests(enabled=stop_on_signal) as stop:
+            try:
+                if not self.prepared:
+                    self._prepare()
+                    self.prepared = True
                     artifacts.log_snapshots(self.controller, self.episode)
-                if self.episode % cfg.training.checkpoint_every == 0:
-                    self._checkpoint()
-            bar.close()
-            if self.last_eval is None or self.last_eval["episode"] != self.episode:
-                self._evaluate(artifacts)
-            self.wall_s = wall_before + time.perf_counter() - started
-            self._checkpoint()
-            self.metrics.ensure_exists()
-            artifacts.finish(self.controller, self.metrics.rows(), self.evals.rows())
-            delivered, judged, video_seed = self._delivered_policy()
-            if cfg.video.enabled:  # the final evaluation's episodes, seen again
-                artifacts.render_video(delivered, make_env(cfg, video_seed, evaluation=True), self.hold_steps)
-            return self._summarise(status="completed", judged=judged)
-        except SimulationDiverged as err:
-            self.wall_s = wall_before + time.perf_counter() - started
-            summary = self._summarise(status="diverged", error=str(err))
-            raise SimulationDiverged(f"{err} (training episode {self.episode}; last checkpoint kept in "
-                                     f"{self.run_dir / CHECKPOINT}; details in summary.json)") from err
-        finally:
-            artifacts.close()
+                bar = tqdm(total=cfg.training.episodes, initial=self.episode, desc=cfg.name, unit="ep",
+                           disable=self.quiet or cfg.training.episodes == 0, dynamic_ncols=True)
+                while self.episode < cfg.training.episodes:
+                    record = cfg.recording.enabled and self.episode % cfg.recording.every == 0
+                    result = run_episode(self.env, self.controller, explore=True, learn=self.controller.learns,
+                                         discount=self.problem.discount, hold_steps=self.hold_steps, record=record)
+                    self.env_steps += result.length
+                    self.wall_s = wall_before + time.perf_counter() - started
+                    self._log_training_episode(result, artifacts)
+                    self.episode += 1
+                    bar.update(1)
+                    bar.set_postfix(steps=self.env_steps, ret=f"{result.episode_return:.3g}",
+                                    sps=f"{self.env_steps / max(self.wall_s, 1e-9):.0f}")
+                    if self.episode % cfg.training.eval_every == 0 or self.episode == cfg.training.episodes:
+                        self._evaluate(artifacts)
+                        artifacts.log_snapshots(self.controller, self.episode)
+                    if self.episode % cfg.training.checkpoint_every == 0:
+                        self._checkpoint()
+                    if stop.requested:
+                        bar.close()
+                        self.wall_s = wall_before + time.perf_counter() - started
+                        self._checkpoint()
+                        return self._summarise(status="interrupted")
+                bar.close()
+                if self.last_eval is None or self.last_eval["episode"] != self.episode:
+                    self._evaluate(artifacts)
+                self.wall_s = wall_before + time.perf_counter() - started
+                self._checkpoint()
+                self.metrics.ensure_exists()
+                artifacts.finish(self.controller, self.metrics.rows(), self.evals.rows())
+                delivered, judged, video_seed = self._delivered_policy()
+                if cfg.video.enabled:  # the final evaluation's episodes, seen again
+                    artifacts.render_video(delivered, make_env(cfg, video_seed, evaluation=True), self.hold_steps)
+                return self._summarise(status="completed", judged=judged)
+            except SimulationDiverged as err:
+                self.wall_s = wall_before + time.perf_counter() - started
+                summary = self._summarise(status="diverged", error=str(err))
+                raise SimulationDiverged(f"{err} (training episode {self.episode}; last checkpoint kept in "
+                                         f"{self.run_dir / CHECKPOINT}; details in summary.json)") from err
+            finally:
+                artifacts.close()
 
     def _prepare(self) -> None:
         """The controller's offline work, with a progress bar once it reports progress."""

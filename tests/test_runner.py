@@ -2,6 +2,8 @@
 import copy
 import csv
 import json
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -189,6 +191,36 @@ def test_the_delivered_policy_is_the_one_judged_in_the_summary(final_policy, tmp
                                      run.hold_steps, run.problem.discount)
     assert summary["eval_mean_return"] == figures["mean_return"]
     assert summary["eval_success_rate"] == figures["success_rate"]
+
+
+@pytest.mark.parametrize("signal_number", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_training_at_the_episode_boundary_with_a_checkpoint_there(signal_number, tmp_path,
+                                                                                  monkeypatch, capsys):
+    """Ctrl-C (or `timeout`'s SIGTERM) during training episode 6: `rlbench train` finishes that
+    episode, checkpoints after it (not at the scheduled 4), exits 130, and the resumed run equals
+    an uninterrupted one."""
+    whole = Run.create(config_lib.validate(LEARNER), tmp_path / "whole", tmp_path, quiet=True)
+    whole.train()
+    started, original = [], experiment.run_episode
+
+    def signalled(*args, **kwargs):
+        if kwargs["explore"]:
+            started.append(1)
+            if len(started) == 7:
+                os.kill(os.getpid(), signal_number)
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(experiment, "run_episode", signalled)
+    config = _write(tmp_path, LEARNER)
+    assert main(["train", str(config), "--out", str(tmp_path / "stopped"), "--quiet"]) == 130
+    monkeypatch.undo()
+    assert "interrupted after training episode 7" in capsys.readouterr().err
+    assert json.loads((tmp_path / "stopped" / "summary.json").read_text())["status"] == "interrupted"
+    assert Run.open(tmp_path / "stopped", quiet=True).episode == 7
+    assert signal.getsignal(signal_number) is not None and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert main(["train", "--resume", str(tmp_path / "stopped"), "--quiet"]) == 0
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
+    assert strip(_csv(tmp_path / "stopped" / "metrics.csv")) == strip(_csv(tmp_path / "whole" / "metrics.csv"))
 
 
 def test_existing_run_directory_is_not_overwritten(tmp_path):
