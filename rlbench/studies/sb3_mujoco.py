@@ -23,7 +23,7 @@ from gymnasium import spaces
 from controllers.actions import ActionGridConfig, ActionSet
 
 EXPERIMENT = "experiments/dcsc_pendulum_swingup_er_q_learning.yaml"
-BUDGET_STEPS = 60_000   # 100 training episodes of 600 steps (3 s at Ts 5 ms)
+BUDGET_STEPS = 30_000   # 50 training episodes of 600 steps (3 s at Ts 5 ms); the ER experiment has 40
 
 SETTINGS: dict[str, tuple[str, dict[str, Any]]] = {
     # SB3's defaults, gamma 0.99 included: the criterion is an undiscounted return over the
@@ -87,10 +87,11 @@ def experiment_actions(config) -> ActionSet:
 
 
 def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path: str = EXPERIMENT,
-                overrides: tuple[str, ...] = ()) -> tuple[int, float] | None:
+                overrides: tuple[str, ...] = (), metrics: list[float] | None = None) -> tuple[int, float] | None:
     """(env steps, training wall s) until SB3 with `SETTINGS[setting]` (seeded `seed`: torch, the
     training env's reset) meets experiment `path`'s success criterion, or None within
-    `budget_steps`. `overrides`: config overrides (e.g. "success.threshold=-1e9")."""
+    `budget_steps`. `overrides`: config overrides (e.g. "success.threshold=-1e9"). `metrics`:
+    each check's criterion metric is appended to it (how close a censored run came)."""
     import torch
     import stable_baselines3
     from stable_baselines3.common.callbacks import BaseCallback
@@ -126,6 +127,8 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
                                   seed_for(seed, EVAL_ENV, self.checks), hold_steps, discount)
             self.checks += 1
             self.check_s += time.perf_counter() - start
+            if metrics is not None:
+                metrics.append(figures[criterion.metric])
             if figures[criterion.metric] >= criterion.threshold:
                 self.reached = self.num_timesteps
             return self.reached is None
