@@ -277,15 +277,17 @@ class Run:
         `training.final_policy: latest`: the trained controller and its last evaluation. `best`:
         the controller of the best evaluation (`best.pkl`), judged once more on fresh episodes
         (the next evaluation seed), so its figures are not the ones it was picked by."""
-        if self.config.training.final_policy == "latest" or self.best_episode is None:
+        path = self.run_dir / CHECKPOINT / "best.pkl"
+        if self.config.training.final_policy == "latest" or not path.is_file():
             return self.controller, {**(self.last_eval or {}), "policy": "latest"}, \
                 seed_for(self.config.seed, EVAL_ENV, self.evaluations - 1)
         best = copy.deepcopy(self.controller)
-        best.load(self.run_dir / CHECKPOINT / "best.pkl")
+        best.load(path)
         seed = seed_for(self.config.seed, EVAL_ENV, self.evaluations)
         figures, _ = evaluate(self.config, best, self.config.evaluation.episodes, seed, self.hold_steps,
                               self.problem.discount)
-        return best, {**figures, "policy": f"best (the evaluation after training episode {self.best_episode})"}, seed
+        after = "an evaluation whose episode was not recorded" if self.best_episode is None else f"the evaluation after training episode {self.best_episode}"
+        return best, {**figures, "policy": f"best ({after})"}, seed
 
     def _summarise(self, status: str, error: str | None = None, judged: dict[str, Any] | None = None) -> dict[str, Any]:
         cfg = self.config.success
