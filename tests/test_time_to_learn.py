@@ -1,7 +1,14 @@
-"""`first_met`, which reads time to criterion from a run directory (rlbench/studies/time_to_learn.py)."""
+"""`first_met`, which reads time to criterion from a run directory (rlbench/studies/time_to_learn.py),
+and Stable-Baselines3 on the DC pendulum swing-up with the ER experiment's criterion
+(rlbench/studies/sb3_mujoco.py; skipped when the extra is absent)."""
 import json
 
+import numpy as np
+import pytest
+
 from rlbench.studies.time_to_learn import first_met
+
+EPISODE_STEPS = 600   # the swing-up's 3 s at Ts 5 ms
 
 
 def write_run(path, evals, metrics, summary=None):
@@ -32,3 +39,42 @@ def test_an_offline_run_counts_the_model_transitions_it_drew_and_its_whole_wall_
     assert first_met(tmp_path / "fuzzy", "success_rate", 1.0) == (4200, 1.25)
     write_run(tmp_path / "fitted", evals=[(0, 0, 1.0)], metrics=[], summary={"prepare": {"samples": 1395}, "wall_s": 0.5})
     assert first_met(tmp_path / "fitted", "success_rate", 1.0) == (1395, 0.5)
+
+
+def sb3_mujoco():
+    pytest.importorskip("stable_baselines3", reason="stable-baselines3 (extra `bench`) is not installed")
+    from rlbench.studies import sb3_mujoco
+    return sb3_mujoco
+
+
+def test_sb3_dqn_acts_with_the_er_experiments_five_voltages():
+    study = sb3_mujoco()
+    import gymnasium
+    from rlbench import config as config_lib
+    from rlbench import gym as rlbench_gym
+
+    actions = study.experiment_actions(config_lib.load(study.EXPERIMENT))
+    np.testing.assert_allclose(actions.values.ravel(), [-3.0, -0.72075922, 0.0, 0.72075922, 3.0], atol=1e-8)
+    env = study.DiscreteActions(gymnasium.make(rlbench_gym.env_id("dcsc_pendulum", "swingup")), actions)
+    assert env.action_space.n == 5
+    assert env.action(4)[0] == 3.0 and env.action(1)[0] == pytest.approx(-0.72075922)
+
+
+@pytest.mark.parametrize("setting, budget, extra", [
+    ("SB3 SAC defaults (continuous V)", EPISODE_STEPS, {"learning_starts": 500}),  # 100 updates: seconds
+    ("SB3 DQN defaults (5 actions)", 2 * EPISODE_STEPS, None)])
+def test_a_short_sb3_run_on_the_swingup_gives_none_or_whole_episodes_within_its_budget(setting, budget, extra):
+    result = sb3_mujoco().sb3_swingup(setting, 0, budget, extra=extra)
+    assert result is None or (result[0] % EPISODE_STEPS == 0 and 0 < result[0] <= budget and result[1] > 0)
+
+
+def test_sb3_is_judged_after_every_episode_by_the_experiments_criterion():
+    study = sb3_mujoco()
+    setting = "SB3 DQN defaults (5 actions)"
+    # every return meets a threshold of -1e9: the check after the first episode stops the run
+    steps, wall = study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=-1e9",))
+    assert steps == EPISODE_STEPS and wall > 0
+    # every reward is a cost (<= 0): no policy reaches a return of 1, the run is censored
+    returns = []
+    assert study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns) is None
+    assert len(returns) == 2 and all(r < 0 for r in returns)   # one check per finished episode

@@ -87,11 +87,13 @@ def experiment_actions(config) -> ActionSet:
 
 
 def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path: str = EXPERIMENT,
-                overrides: tuple[str, ...] = (), metrics: list[float] | None = None) -> tuple[int, float] | None:
+                overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
+                extra: dict[str, Any] | None = None) -> tuple[int, float] | None:
     """(env steps, training wall s) until SB3 with `SETTINGS[setting]` (seeded `seed`: torch, the
     training env's reset) meets experiment `path`'s success criterion, or None within
     `budget_steps`. `overrides`: config overrides (e.g. "success.threshold=-1e9"). `metrics`:
-    each check's criterion metric is appended to it (how close a censored run came)."""
+    each check's criterion metric is appended to it (how close a censored run came). `extra`:
+    SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test)."""
     import torch
     import stable_baselines3
     from stable_baselines3.common.callbacks import BaseCallback
@@ -133,7 +135,8 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
                 self.reached = self.num_timesteps
             return self.reached is None
 
-    model = getattr(stable_baselines3, algorithm)("MlpPolicy", env, seed=seed, device="cpu", **kwargs)
+    model = getattr(stable_baselines3, algorithm)("MlpPolicy", env, seed=seed, device="cpu",
+                                                  **{**kwargs, **(extra or {})})
     check = Check()
     start = time.perf_counter()
     model.learn(total_timesteps=budget_steps, callback=check)

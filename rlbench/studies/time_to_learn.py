@@ -258,6 +258,13 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None) ->
     return None
 
 
+def experiment_label(path: str) -> str:
+    """The table's label of experiment `path`: "domain/task controller (path)"."""
+    from rlbench import config as config_lib
+    config = config_lib.load(path)
+    return f"{config.task.domain}/{config.task.name} {config.controller.name} ({path})"
+
+
 def runner_time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8,)) -> dict[str, dict[str, Any]]:
     """{label: {setting: summary}} of `RUNNER_EXPERIMENTS` over `seeds` seeds (runs in a
     temporary directory). An online learner: "1 env" and "N=k vector" for each of `copies`
@@ -268,8 +275,7 @@ def runner_time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8,)) -> dict
     table = {}
     with tempfile.TemporaryDirectory() as root:
         for path in RUNNER_EXPERIMENTS:
-            config = config_lib.load(path)
-            label = f"{config.task.domain}/{config.task.name} {config.controller.name} ({path})"
+            config, label = config_lib.load(path), experiment_label(path)
             if not config.training.episodes:
                 table[label] = {"offline (model transitions)": summary(
                     [runner_experiment(path, seed, Path(root)) for seed in range(seeds)])}
@@ -284,12 +290,14 @@ def runner_time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8,)) -> dict
 def time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8, 64), sb3: bool | None = None,
                   sb3_budget: dict[str, int] | None = None, runner: bool = True) -> dict[str, dict[str, Any]]:
     """{case label: {"1 env": summary, "N=8 vector": summary, ..., SB3 settings}} over `seeds`
-    seeds. `sb3`: add Stable-Baselines3's DQN (None: when it is installed), on the q_learning
-    cases, with `sb3_budget[domain]` steps (default 30,000 gridworld, 5,000 cleaning robot).
-    `runner`: add `runner_time_to_learn` (the MuJoCo experiments)."""
+    seeds. `sb3`: add Stable-Baselines3 (None: when it is installed): DQN on the q_learning
+    cases, and with `runner` SAC and DQN on the DC pendulum swing-up next to its ER experiment
+    (`rlbench.studies.sb3_mujoco`), with `sb3_budget[domain]` steps (default 30,000 gridworld,
+    5,000 cleaning robot, 30,000 dcsc_pendulum). `runner`: add `runner_time_to_learn` (the
+    MuJoCo experiments)."""
     if sb3 is None:
         sb3 = importlib.util.find_spec("stable_baselines3") is not None
-    budget = {"gridworld": 30_000, "cleaning_robot": 5_000, **(sb3_budget or {})}
+    budget = {"gridworld": 30_000, "cleaning_robot": 5_000, "dcsc_pendulum": 30_000, **(sb3_budget or {})}
     table = {}
     for case in CASES:
         row = {"1 env": summary([single_env(case, seed) for seed in range(seeds)])}
@@ -301,6 +309,10 @@ def time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8, 64), sb3: bool |
         table[case.label] = row
     if runner:
         table.update(runner_time_to_learn(seeds, copies[:1]))
+        if sb3:
+            from rlbench.studies import sb3_mujoco
+            rows = sb3_mujoco.sb3_swingup_rows(seeds, budget["dcsc_pendulum"])
+            table[experiment_label(sb3_mujoco.EXPERIMENT)].update({name: summary(runs) for name, runs in rows.items()})
     return table
 
 
