@@ -11,8 +11,9 @@ description: >-
   50,000-transition database, epsilon 0.05, gamma 0.9962. The learner keeps one parameter
   column per action (no tile sharing between neighbouring voltages, unlike SARSA's joint
   coding). Hash memory 4096: chosen when the step was still dense in features x actions (60 ms
-  per step); the step is sparse now (0.6 ms, docs/results_approximate.md), so a larger memory is
-  affordable but not yet measured. Learns from scratch.
+  per step); the step is sparse now (0.6 ms, docs/results_approximate.md). Measured
+  (docs/results_walker.md): with memory 65536 it does not walk after 1.21 h either. Learns from
+  scratch.
 seed: 0
 task:
   domain: walker
