@@ -19,7 +19,7 @@ from controllers.approximate.linear_sarsa_lambda import JointLinearQ
 from controllers.approximators import Box, TileCoding
 from rlbench import suite
 from rlbench.episode import run_episode
-from rlbench.problem import describe
+from rlbench.problem import describe, flatten
 
 EXPERIMENT = Path(__file__).resolve().parents[1] / "experiments" / "walker_walk_sarsa_lambda.yaml"
 
@@ -250,3 +250,25 @@ def test_q_lambda_converges_to_the_chains_optimal_q_and_sarsa_lambda_does_not():
     q_star = np.stack([gamma * right[np.maximum(np.arange(n - 1) - 1, 0)], right], axis=1)
     np.testing.assert_allclose(chain_q("q", 200), q_star, rtol=0, atol=1e-6)
     assert np.abs(chain_q("sarsa", 200) - q_star).max() > 0.1
+
+
+def test_er_fills_its_database_with_the_teachers_demonstrations_and_learns_on_its_inputs():
+    """walker_walk_er_q_learning_demo.yaml's learner, 2 demonstration trials of 10 s: the snapped
+    gait walks both (> 3 m), all 600 transitions are in the database as the 10 `inputs` entries
+    of the 19-entry observation, Q has moved, the teaching ends after them, and a checkpoint
+    round trip (teacher included) keeps the Q-values and the next exploring action."""
+    config = yaml.safe_load((EXPERIMENT.parent / "walker_walk_er_q_learning_demo.yaml").read_text())
+    env = suite.load("walker", "walk", task_kwargs={**config["task"]["kwargs"], "random": 0, "time_limit": 10.0})
+    problem = describe(env)
+    params = {**config["controller"]["params"], "teacher": {"name": "walker_gait", "params": {}, "episodes": 2}}
+    learner = controllers.build("er_q_learning_approx", params, problem, np.random.default_rng(0))
+    assert np.all(distances(env, problem, learner, 2, learn=True) > 3.0)
+    assert len(learner.buffer) == 600 and learner.buffer.states.shape[1] == len(params["inputs"]) == 10
+    assert len(problem.observation_names) > 10 and not learner.teaching()
+    assert np.count_nonzero(learner.q.theta) > 0 and np.isfinite(learner.q.theta).all()
+    restored = controllers.build("er_q_learning_approx", params, problem, np.random.default_rng(1))
+    restored.load_state_dict(learner.state_dict())
+    observation = flatten(env.reset().observation)
+    np.testing.assert_array_equal(restored.q_values(restored.state_of(observation)[None, :]),
+                                  learner.q_values(learner.state_of(observation)[None, :]))
+    np.testing.assert_array_equal(restored.act(observation, True), learner.act(observation, True))

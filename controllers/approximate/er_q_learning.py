@@ -8,7 +8,9 @@ vectorised step. With a linear basis (triangular, RBF, tiles) this is approximat
 with ER; with `approximator: {kind: network}` and a target network it is DQN (Mnih et al. 2015).
 `act_batch` and `update_batch` take N environment copies in lockstep (`rlbench.vector`): their N
 new transitions and N x n replays in one step. A TD error far beyond any discounted return
-(`DIVERGENCE_FACTOR`) raises `LearnerDiverged` before Q overflows.
+(`DIVERGENCE_FACTOR`) raises `LearnerDiverged` before Q overflows. `inputs` and `teacher` are
+`linear_sarsa_lambda`'s (`controllers.approximate.common.Teaching`): a teacher's demonstrations
+fill the database first and are replayed off-policy like the learner's own transitions.
 
 Acting: epsilon-greedy (or softmax) over the discrete actions, the rate constant or scheduled
 per step or per trial (`controllers.exploration`, `controllers.schedules`). `reward_scale`
@@ -22,7 +24,8 @@ from typing import Any, Literal, Mapping
 import numpy as np
 from pydantic import Field, model_validator
 
-from controllers.approximate.common import ApproximateParams, DiscreteQController
+from controllers.approximate.common import (ApproximateParams, DiscreteQController, TeacherConfig, Teaching,
+                                            inputs_problem)
 from controllers.approximate.qfunctions import LinearQ, NetworkQ
 from controllers.approximate.replay import ReplayBuffer
 from controllers.approximators import NetworkConfig, QApproximatorConfig
@@ -40,7 +43,10 @@ class ERQLearningParams(ApproximateParams):
     transitions replayed per step (n). buffer_size: the database bound. sampling: uniform or
     prioritized (priority_exponent a, importance_exponent b). target_update_every: steps between
     copies of the target parameters (0: bootstrap from the current ones). warmup_steps: steps
-    before replay starts. huber_delta: the network loss' quadratic region (scaled reward units)."""
+    before replay starts. huber_delta: the network loss' quadratic region (scaled reward units).
+    inputs: the observation entries (by name) that form the learner's state (default: all; `box`
+    and `snapshot_axes` refer to them). teacher: a controller followed in the first training
+    episodes (its transitions fill the database), as in `linear_sarsa_lambda`."""
 
     approximator: QApproximatorConfig
     learning_rate: float | Schedule = 0.1
@@ -55,6 +61,8 @@ class ERQLearningParams(ApproximateParams):
     reward_scale: float = Field(1.0, gt=0.0)
     huber_delta: float = Field(1.0, gt=0.0)
     normalised_step: bool = False
+    inputs: list[str] | None = None
+    teacher: TeacherConfig | None = None
 
     @model_validator(mode="after")
     def _positive_rate(self):
@@ -65,12 +73,17 @@ class ERQLearningParams(ApproximateParams):
 
 
 @register("er_q_learning_approx")
-class ERQLearning(DiscreteQController):
+class ERQLearning(Teaching, DiscreteQController):
     Params = ERQLearningParams
     learns = True
 
     def __init__(self, params: ERQLearningParams, problem, rng):
-        super().__init__(params, problem, rng)
+        learner_problem, self._inputs = inputs_problem(problem, params.inputs)
+        super().__init__(params, learner_problem, rng)
+        if self.box.dim != learner_problem.observation_spec.shape[0]:
+            raise ValueError(f"box: {self.box.dim} dimensions, but the learner's state has "
+                             f"{learner_problem.observation_spec.shape[0]} entries {list(learner_problem.observation_names)}")
+        self.build_teacher(params.teacher, problem, rng)   # the whole observation
         self.exploration = params.exploration
         m = len(self.actions)
         if isinstance(params.approximator, NetworkConfig):
@@ -86,10 +99,18 @@ class ERQLearning(DiscreteQController):
     def q_values(self, states: np.ndarray) -> np.ndarray:
         return self.q.values(states) / self.params.reward_scale
 
+    def act(self, observation, explore: bool):
+        """The teacher's action while teaching (exploring episodes only), else greedy or exploring in Q."""
+        if explore and self.teaching():
+            return self.actions.action(self.teacher_index(observation))
+        return self.actions.action(self.action_index(self.state_of(observation), explore))
+
     def act_batch(self, observations: np.ndarray, explore: bool) -> np.ndarray:
-        """The actions for N copies' states (N, d): greedy, or the exploration policy's (drawn
-        for the whole batch at once); (N, action_dim) values ((N,) indices for a discrete spec)."""
-        q = self.q_values(np.asarray(observations, dtype=np.float64))
+        """The actions for N copies' observations (N, d): greedy, or the exploration policy's
+        (drawn for the whole batch at once); (N, action_dim) values ((N,) indices for a discrete spec)."""
+        if explore and self.teaching():
+            raise ValueError("act_batch: a teacher acts on one environment at a time; teach with a single env")
+        q = self.q_values(self.state_of(observations))
         if not np.isfinite(q).all():
             raise LearnerDiverged(f"{type(self).__name__}: non-finite Q-values (learning step {self.steps}): "
                                   "learning diverged")
@@ -115,8 +136,8 @@ class ERQLearning(DiscreteQController):
         n = len(batch)
         rewards = p.reward_scale * np.asarray(batch.rewards, dtype=np.float64)
         self.reward_bound = max(self.reward_bound, float(np.abs(rewards).max()))
-        newest = self.buffer.add(np.asarray(batch.observations, dtype=np.float64), self.actions.indices_of(batch.actions),
-                                 rewards, np.asarray(batch.next_observations, dtype=np.float64), batch.terminals)
+        newest = self.buffer.add(self.state_of(batch.observations), self.actions.indices_of(batch.actions),
+                                 rewards, self.state_of(batch.next_observations), batch.terminals)
         slots, weights = self._draw(newest)
         states, actions, rewards, next_states, continues = self.buffer.batch(slots)
         alpha = scalar_value(p.learning_rate, self.steps, self.trials)
@@ -155,11 +176,19 @@ class ERQLearning(DiscreteQController):
         replayed, weights = self.buffer.sample_prioritized(count, self.rng, p.priority_exponent, p.importance_exponent)
         return np.concatenate([newest, replayed]), np.concatenate([np.ones(len(newest)), weights])
 
+    def begin_episode(self) -> None:
+        self.begin_teaching_episode()
+
+    def end_episode(self) -> dict[str, float]:
+        return {**super().end_episode(), **self.teaching_figures()}
+
     def state_dict(self) -> dict[str, Any]:
-        return {**super().state_dict(), "buffer": self.buffer.state_dict(), "reward_bound": self.reward_bound}
+        return {**super().state_dict(), "buffer": self.buffer.state_dict(), "reward_bound": self.reward_bound,
+                **self.teacher_state()}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         super().load_state_dict(state)
+        self.load_teacher_state(state)
         self.buffer.load_state_dict(state["buffer"])
         # checkpoints from before the divergence check: the largest reward still in the database
         self.reward_bound = float(state.get("reward_bound", np.abs(self.buffer.rewards[:len(self.buffer)]).max(initial=0.0)))

@@ -40,29 +40,20 @@ the whole observation.
 """
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, Literal, Mapping
 
 import numpy as np
-from dm_env import specs
 from pydantic import Field
 
-from controllers.approximate.common import ApproximateParams, DiscreteQController
+from controllers.approximate.common import (ApproximateParams, DiscreteQController, TeacherConfig, Teaching,
+                                            inputs_problem)
 from controllers.approximate.qfunctions import LinearQ
 from controllers.approximators import Box, LinearBasis, LinearBasisConfig, TileCoding, basis_from_state_dict
 from controllers.approximators.tiles import _MIX_A, _splitmix
-from controllers.base import Params, Transition
+from controllers.base import Transition
 from controllers.exploration import EpsilonGreedy, Exploration
-from controllers.registry import build, register
+from controllers.registry import register
 from controllers.schedules import LearningRate, scalar_value
-
-
-class TeacherConfig(Params):
-    """A controller whose actions are followed (and learned from) for the first `episodes` episodes."""
-
-    name: str
-    params: dict[str, Any] = Field(default_factory=dict)
-    episodes: int = Field(ge=0)
 
 
 class LinearSarsaParams(ApproximateParams):
@@ -210,20 +201,14 @@ class SparseTraces:
 
 
 @register("linear_sarsa_lambda")
-class LinearSarsaLambda(DiscreteQController):
+class LinearSarsaLambda(Teaching, DiscreteQController):
     """SARSA(lambda), or Watkins' Q(lambda) with `target: q`, on a linear Q over discrete actions (module docstring)."""
 
     Params = LinearSarsaParams
     learns = True
 
     def __init__(self, params: LinearSarsaParams, problem, rng: np.random.Generator):
-        self._inputs = None
-        learner_problem = problem
-        if params.inputs is not None:
-            self._inputs = np.array([problem.index(name) for name in params.inputs])
-            learner_problem = dataclasses.replace(
-                problem, observation_names=tuple(params.inputs),
-                observation_spec=specs.Array((len(params.inputs),), np.float64, name="inputs"))
+        learner_problem, self._inputs = inputs_problem(problem, params.inputs)
         super().__init__(params, learner_problem, rng)
         if self.box.dim != learner_problem.observation_spec.shape[0]:
             raise ValueError(f"box: {self.box.dim} dimensions, but the learner's state has "
@@ -242,25 +227,16 @@ class LinearSarsaLambda(DiscreteQController):
         theta = self.q.flat_theta
         theta[:] = rng.uniform(low, high, theta.size) if high > low else low
         self.traces = SparseTraces(theta.size)
-        self.teacher = None if params.teacher is None else build(params.teacher.name, params.teacher.params,
-                                                                 problem, rng)   # the whole observation
+        self.build_teacher(params.teacher, problem, rng)   # the whole observation
         self.pending: tuple[np.ndarray, int] | None = None   # (x_{k+1}, j_{k+1}) chosen inside update
 
     # --- acting -----------------------------------------------------------------------------
-    def teaching(self) -> bool:
-        return self.teacher is not None and self.trials < self.params.teacher.episodes
-
     def choose(self, observation: np.ndarray, q: np.ndarray | None) -> int:
         """The behaviour policy's action index at (the whole) `observation`, whose state has
         Q-values `q` (None while teaching): the teacher's, or the exploration policy's."""
         if self.teaching():
-            return self.actions.index_of(self.teacher.act(observation, False))
+            return self.teacher_index(observation)
         return int(self.exploration.select(q, self.steps, self.trials, self.rng))
-
-    def state_of(self, observation) -> np.ndarray:
-        """The learner's state x: the `inputs` entries of an observation (all by default)."""
-        observation = np.asarray(observation, dtype=np.float64)
-        return observation if self._inputs is None else observation[self._inputs]
 
     def act(self, observation, explore: bool):
         observation = np.asarray(observation, dtype=np.float64)
@@ -276,8 +252,7 @@ class LinearSarsaLambda(DiscreteQController):
     def begin_episode(self) -> None:
         self.pending = None
         self.traces.clear()
-        if self.teacher is not None:
-            self.teacher.begin_episode()
+        self.begin_teaching_episode()
 
     # --- learning ---------------------------------------------------------------------------
     def update(self, transition: Transition) -> dict[str, float]:
@@ -317,10 +292,7 @@ class LinearSarsaLambda(DiscreteQController):
         return {"td_error": abs(delta)}
 
     def end_episode(self) -> dict[str, float]:
-        figures = super().end_episode()
-        if self.teacher is not None:
-            figures["teaching"] = float(self.trials <= self.params.teacher.episodes)
-        return figures
+        return {**super().end_episode(), **self.teaching_figures()}
 
     def snapshots(self, resolution: int = 25):
         """Q(x, u_mid) and the greedy policy over the snapshot axes (coarse: M actions per pixel)."""
@@ -328,17 +300,13 @@ class LinearSarsaLambda(DiscreteQController):
 
     # --- persistence ------------------------------------------------------------------------
     def state_dict(self) -> dict[str, Any]:
-        state = super().state_dict()
-        if self.teacher is not None:
-            state["teacher"] = self.teacher.state_dict()
-        return state
+        return {**super().state_dict(), **self.teacher_state()}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         super().load_state_dict(state)
         self.traces = SparseTraces(self.q.flat_theta.size)
         self.pending = None
-        if self.teacher is not None:
-            self.teacher.load_state_dict(state["teacher"])
+        self.load_teacher_state(state)
 
 
 def _build_basis(config, box: Box, what: str) -> LinearBasis:

@@ -1,0 +1,56 @@
+name: walker_walk_er_q_learning_demo
+description: >-
+  Approximate Q-learning with experience replay on the LEO-like planar biped, learning from
+  demonstrations first (as walker_walk_sarsa_lambda_demo.yaml): the first 20 trials follow the
+  hand-coded gait (walker_gait, snapped to the 7-level voltage grid), their transitions fill the
+  replay database and are replayed off-policy; the learner's own epsilon-greedy trials follow.
+  Features as walker_walk_er_q_learning.yaml (hashed tile coding, 16 tilings over the source's
+  symmetric state: torso, stance and swing hip and knee angles and rates, the `inputs` of the
+  task's symmetric observation; the teacher sees the whole observation), hash memory 65536, one
+  parameter column per action (343 voltage triples for stance hip, swing hip, swing knee; the
+  task's fixed loops hold the shoulder, the stance knee and the ankles), alpha 0.2 as a
+  normalised step, 10 uniform replays per step from a 50,000-transition database, epsilon 0.05,
+  gamma 0.9962.
+seed: 0
+task:
+  domain: walker
+  name: walk
+  kwargs: {observation: symmetric, actuation: learned, extras: true}
+controller:
+  name: er_q_learning_approx
+  params:
+    inputs: [torso_angle, hip_stance_angle, hip_swing_angle, knee_stance_angle, knee_swing_angle,
+             torso_velocity, hip_stance_velocity, hip_swing_velocity, knee_stance_velocity, knee_swing_velocity]
+    box:
+      low: [-1.0, -0.785398163397448, -0.785398163397448, -2.617993877991494, -2.617993877991494, -15, -30, -30, -30, -30]
+      high: [1.0, 2.548180707911721, 2.548180707911721, 0.034906585039887, 0.034906585039887, 15, 30, 30, 30, 30]
+      periodic: [false, false, false, false, false, false, false, false, false, false]
+    approximator: {kind: tiles, tiles: [14, 12, 12, 10, 10, 6, 6, 6, 6, 6], tilings: 16, memory: 65536}
+    actions: {kind: equidistant, count: 7}
+    learning_rate: 0.2
+    normalised_step: true
+    gamma: 0.9962
+    replays_per_step: 10
+    buffer_size: 50000
+    exploration: {kind: epsilon_greedy, epsilon: 0.05}
+    snapshot_axes: [hip_stance_angle, hip_swing_angle]
+    teacher: {name: walker_gait, params: {}, episodes: 20}
+training:
+  episodes: 520
+  eval_every: 20
+  checkpoint_every: 100
+evaluation:
+  episodes: 1
+recording:
+  enabled: true
+  every: 20
+video:
+  enabled: true
+  episodes: 1
+  camera: overview
+  width: 480
+  height: 360
+success:
+  hold_seconds: 0.03     # one control step: the trial's last state, i.e. a full 25 s trial without a fall
+  metric: success_rate   # ... at a mean forward speed >= the task's success_speed (0.1 m/s)
+  threshold: 1.0
