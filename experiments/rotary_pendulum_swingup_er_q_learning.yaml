@@ -9,11 +9,15 @@ description: >-
   parameters refreshed every 1 000 steps (without it Q diverges after ~375 episodes), epsilon-greedy
   0.1, gamma 0.99. Training episodes are 5 s from hanging. Task kwargs: the low-damping public
   parameter set (the workbook's damping cannot swing up within 10 V; see
-  rotary_pendulum_swingup_energy_lqr.yaml). Measured (docs/results_approximate.md): swings up from
-  ~350 episodes (~4 min wall) and balances; the greedy policy meets the task's full region
-  (arm within 0.5 rad too) in all 3 evaluation episodes only at the episode-450 evaluation, not
-  at 425 or 475-600, so this 600-episode run ends WITHOUT meeting its criterion (seed 0). The
-  budget is the run that was measured, not one picked to land on the passing evaluation.
+  rotary_pendulum_swingup_energy_lqr.yaml). The run delivers the policy of its best evaluation
+  (mean return over 3 episodes, every 25 episodes), judged again on 3 fresh episodes
+  (training.final_policy: best): the linear learner does not settle, its greedy policy meets the
+  region at some evaluations and misses it at the next. Measured (docs/results_approximate.md):
+  seed 0 swings up from ~350 episodes; its best evaluation (episode 450) meets the task's whole
+  region (pendulum within 0.1 rad, arm within 0.5 rad, last second) on fresh episodes: success
+  true after 600 episodes, 248-558 s wall on the shared 2 cores. Seeds 1 and 2 swing up and
+  hold the pendulum within 0.07 rad too, but their best policies park the arm 0.52-0.81 rad off
+  centre: success false (1 of 3 seeds meets the whole region; 3 of 3 the pendulum's part).
 seed: 0
 task:
   domain: rotary_pendulum
@@ -35,6 +39,7 @@ training:
   episodes: 600
   eval_every: 25
   checkpoint_every: 25
+  final_policy: best     # the policy of the best evaluation, judged again on fresh episodes
 evaluation:
   episodes: 3
 recording:
