@@ -88,7 +88,9 @@ def greedy_row(label: str, run_dir: str | Path, seed: int = 0) -> str:
 
 
 def curves_png(runs: dict[str, dict[str, np.ndarray]], path: str | Path, window: int = 20) -> np.ndarray:
-    """Distance per trial (moving mean over `window` trials), cumulative falls and return vs trials."""
+    """Distance per trial (moving mean over `window` trials), cumulative falls and return vs trials;
+    the trial axis is logarithmic when the runs' lengths differ more than tenfold (a 13,000-trial
+    run beside 520-trial ones)."""
     fig = new_figure(1200, 420)
     axes = fig.subplots(1, 3)
     for label, columns in runs.items():
@@ -98,9 +100,13 @@ def curves_png(runs: dict[str, dict[str, np.ndarray]], path: str | Path, window:
         axes[0].plot(episode[k - 1:], smooth, label=label)
         axes[1].plot(episode, np.cumsum(columns["fell"]), label=label)
         axes[2].plot(episode[k - 1:], np.convolve(columns["return"], np.ones(k) / k, mode="valid"), label=label)
+    lengths = [columns["episode"].size for columns in runs.values()]
+    logarithmic = max(lengths) > 10 * min(lengths)
     for ax, title in zip(axes, (f"distance per trial, m (mean of {window})", "falls, cumulative",
                                 f"return per trial (mean of {window})")):
-        ax.set_xlabel("training trial")
+        if logarithmic:
+            ax.set_xscale("log")
+        ax.set_xlabel("training trial" + (" (log scale)" if logarithmic else ""))
         ax.set_title(title)
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
