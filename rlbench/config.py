@@ -37,8 +37,9 @@ class TrainingConfig(Section):
     checkpoint_every: int = Field(10, ge=1, description="save the latest state every N training episodes")
     final_policy: Literal["latest", "best"] = Field(
         "latest", description="the policy the run delivers, judged by the final evaluation, the video and "
-                              "summary.json: the last one trained, or the one whose evaluation had the best mean "
-                              "return (checkpoint/best.pkl), judged again on fresh evaluation episodes")
+                              "summary.json: the last one trained, or the one of the best evaluation "
+                              "(checkpoint/best.pkl: the highest success.metric, ties broken by mean return), "
+                              "judged again on fresh evaluation episodes")
 
 
 class EvaluationConfig(Section):

@@ -29,7 +29,9 @@ CHECKPOINT = "checkpoint"
 LATEST = "latest.pkl"        # the checkpoint: controller, loop position, training env generator
 RUNNER_JSON = "runner.json"  # a readable copy of the loop position
 RUNNER_STATE = ("episode", "env_steps", "wall_s", "evaluations", "prepared", "prepare_figures", "best_return",
-                "best_episode", "last_eval", "resumes")
+                "best_metric", "best_episode", "last_eval", "resumes")
+# what checkpoints made before these were kept restore them as
+RUNNER_STATE_DEFAULTS = {"best_metric": -math.inf, "best_episode": None}
 
 
 def seed_for(seed: int, *stream: int) -> int:
@@ -95,8 +97,9 @@ class Run:
         self.evaluations = 0
         self.prepared = False
         self.prepare_figures: dict[str, float] = {}
-        self.best_return = -math.inf
-        self.best_episode: int | None = None   # the training episodes before the best evaluation
+        self.best_return = -math.inf       # the best evaluation: its mean return,
+        self.best_metric = -math.inf       # ... its success metric (`success.metric`; compared first)
+        self.best_episode: int | None = None   # ... and the training episodes before it
         self.last_eval: dict[str, float] | None = None
         self.resumes = 0
         self.restored = False      # from a checkpoint
@@ -143,8 +146,9 @@ class Run:
         if "runner" not in extra:
             extra = {"runner": rundir.read_json(directory / RUNNER_JSON),
                      "env_random": rundir.load_pickle(directory / "env_random.pkl")}
-        for key in RUNNER_STATE:   # best_episode: absent from checkpoints made before it was kept
-            setattr(self, key, extra["runner"].get(key) if key == "best_episode" else extra["runner"][key])
+        for key in RUNNER_STATE:
+            setattr(self, key, extra["runner"][key] if key not in RUNNER_STATE_DEFAULTS
+                    else extra["runner"].get(key, RUNNER_STATE_DEFAULTS[key]))
         self.resumes += 1
         set_random_state(self.env, extra["env_random"])
         self.restored = True
@@ -254,8 +258,9 @@ class Run:
         self.evals.append(row)
         self.last_eval = row
         artifacts.log_evaluation(self.evaluations - 1, self.episode, row, results[0].trajectory)
-        if figures["mean_return"] > self.best_return:
-            self.best_return, self.best_episode = figures["mean_return"], self.episode
+        metric = figures[self.config.success.metric]
+        if (metric, figures["mean_return"]) > (self.best_metric, self.best_return):  # the criterion's metric first
+            self.best_metric, self.best_return, self.best_episode = metric, figures["mean_return"], self.episode
             self.controller.save(self.run_dir / CHECKPOINT / "best.pkl")
 
     def _checkpoint(self) -> None:

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import imageio_ffmpeg
 import numpy as np
@@ -173,7 +174,8 @@ def test_a_run_killed_while_checkpointing_resumes_from_a_whole_checkpoint(crash,
 @pytest.mark.parametrize("final_policy", ["latest", "best"])
 def test_the_delivered_policy_is_the_one_judged_in_the_summary(final_policy, tmp_path):
     """latest: the summary holds the last evaluation. best: the controller of the evaluation with
-    the best mean return (the first such), judged again on the next evaluation seed."""
+    the best success rate (the criterion's metric), then the best mean return (the first such),
+    judged again on the next evaluation seed."""
     config = config_lib.validate({**LEARNER, "training": {**LEARNER["training"], "final_policy": final_policy}})
     run = Run.create(config, tmp_path / final_policy, tmp_path, quiet=True)
     summary = run.train()
@@ -182,7 +184,7 @@ def test_the_delivered_policy_is_the_one_judged_in_the_summary(final_policy, tmp
         assert summary["final_policy"] == "latest"
         assert summary["eval_mean_return"] == float(evals[-1]["mean_return"])
         return
-    best_row = max(evals, key=lambda row: float(row["mean_return"]))
+    best_row = max(evals, key=lambda row: (float(row["success_rate"]), float(row["mean_return"])))
     assert summary["final_policy"] == f"best (the evaluation after training episode {best_row['episode']})"
     judge = copy.deepcopy(run.controller)
     judge.load(tmp_path / final_policy / "checkpoint" / "best.pkl")
@@ -221,6 +223,25 @@ def test_a_signal_stops_training_at_the_episode_boundary_with_a_checkpoint_there
     assert main(["train", "--resume", str(tmp_path / "stopped"), "--quiet"]) == 0
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
     assert strip(_csv(tmp_path / "stopped" / "metrics.csv")) == strip(_csv(tmp_path / "whole" / "metrics.csv"))
+
+
+def test_the_best_evaluation_is_the_criterion_s_metric_first_then_the_return(tmp_path):
+    run = Run.create(config_lib.validate(LEARNER), tmp_path / "run", tmp_path, quiet=True)
+    sequence = iter([(1.0, -10.0), (0.0, -1.0), (1.0, -5.0), (1.0, -7.0)])
+
+    class NoArtifacts:
+        def log_evaluation(self, *args):
+            pass
+
+    def evaluate(episodes, seed):
+        success, mean_return = next(sequence)
+        return {"mean_return": mean_return, "std_return": 0.0, "mean_discounted_return": mean_return,
+                "success_rate": success}, [SimpleNamespace(trajectory=None)]
+    run.evaluate = evaluate
+    for episode in range(4):
+        run.episode = episode
+        run._evaluate(NoArtifacts())
+    assert (run.best_episode, run.best_metric, run.best_return) == (2, 1.0, -5.0)
 
 
 def test_existing_run_directory_is_not_overwritten(tmp_path):
