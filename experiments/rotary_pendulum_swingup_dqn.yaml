@@ -6,7 +6,9 @@ description: >-
   31 replayed transitions per step (uniform, 100 000-transition database), a target network copied
   every 500 steps, rewards scaled by 0.01, epsilon-greedy 0.1, gamma 0.99. Training episodes are
   5 s from hanging. Task kwargs: the low-damping public parameter set (the workbook's damping
-  cannot swing up within 10 V; see rotary_pendulum_swingup_energy_lqr.yaml).
+  cannot swing up within 10 V; see rotary_pendulum_swingup_energy_lqr.yaml). Measured
+  (docs/results_approximate.md, seed 0): swings up and balances from episode 150 of 300, but the
+  pendulum wobbles within 0.15 rad (outside the region's 0.1): success false.
 seed: 0
 task:
   domain: rotary_pendulum
