@@ -30,8 +30,9 @@ LATEST = "latest.pkl"        # the checkpoint: controller, loop position, traini
 RUNNER_JSON = "runner.json"  # a readable copy of the loop position
 RUNNER_STATE = ("episode", "env_steps", "wall_s", "evaluations", "prepared", "prepare_figures", "best_return",
                 "best_metric", "best_episode", "last_eval", "resumes")
-# what checkpoints made before these were kept restore them as
-RUNNER_STATE_DEFAULTS = {"best_metric": -math.inf, "best_episode": None}
+# what checkpoints made before these were kept restore them as (best_metric None: such a run goes
+# on picking its best evaluation by mean return alone, as it did)
+RUNNER_STATE_DEFAULTS = {"best_metric": None, "best_episode": None}
 
 
 def seed_for(seed: int, *stream: int) -> int:
@@ -258,9 +259,14 @@ class Run:
         self.evals.append(row)
         self.last_eval = row
         artifacts.log_evaluation(self.evaluations - 1, self.episode, row, results[0].trajectory)
-        metric = figures[self.config.success.metric]
-        if (metric, figures["mean_return"]) > (self.best_metric, self.best_return):  # the criterion's metric first
-            self.best_metric, self.best_return, self.best_episode = metric, figures["mean_return"], self.episode
+        metric, mean_return = figures[self.config.success.metric], figures["mean_return"]
+        if self.best_metric is None:
+            better = mean_return > self.best_return
+        else:                                        # the criterion's metric first
+            better = (metric, mean_return) > (self.best_metric, self.best_return)
+        if better:
+            self.best_return, self.best_episode = mean_return, self.episode
+            self.best_metric = None if self.best_metric is None else metric
             self.controller.save(self.run_dir / CHECKPOINT / "best.pkl")
 
     def _checkpoint(self) -> None:
