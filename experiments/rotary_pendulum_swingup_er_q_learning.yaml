@@ -15,7 +15,7 @@ description: >-
   region at some evaluations and misses it at the next. Measured (docs/results_approximate.md):
   seed 0 swings up from ~350 episodes; its best evaluation (episode 450) meets the task's whole
   region (pendulum within 0.1 rad, arm within 0.5 rad, last second) on fresh episodes: success
-  true after 600 episodes, 248-558 s wall on the shared 2 cores. Seeds 1 and 2 swing up and
+  true after 600 episodes, 226-558 s wall on the shared 2 cores. Seeds 1 and 2 swing up and
   hold the pendulum within 0.07 rad too, but their best policies park the arm 0.52-0.81 rad off
   centre: success false (1 of 3 seeds meets the whole region; 3 of 3 the pendulum's part).
 seed: 0
