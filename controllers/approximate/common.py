@@ -225,17 +225,23 @@ class DiscreteQController(Controller):
                                   f"(learning step {self.steps}, trial {self.trials}): learning diverged; "
                                   f"lower the learning rate or check the TD update")
 
-    def action_index(self, observation, explore: bool) -> int:
-        q = self.q_values(np.asarray(observation, dtype=np.float64)[None, :])[0]
+    def finite_q_values(self, states: np.ndarray) -> np.ndarray:
+        """`q_values` of learner states (N, d), or `LearnerDiverged` when any is inf or NaN."""
+        q = self.q_values(states)
         if not np.isfinite(q).all():
-            raise LearnerDiverged(f"{type(self).__name__}: non-finite Q-values {q} at state {observation} "
+            raise LearnerDiverged(f"{type(self).__name__}: non-finite Q-values at states {states.tolist()} "
                                   f"(learning step {self.steps}): learning diverged")
+        return q
+
+    def action_index(self, state, explore: bool) -> int:
+        """The action index at one learner state: greedy, or the exploration policy's."""
+        q = self.finite_q_values(np.asarray(state, dtype=np.float64)[None, :])[0]
         if explore and self.exploration is not None:
             return int(self.exploration.select(q, self.steps, self.trials, self.rng))
         return int(greedy(q))
 
     def act(self, observation, explore: bool):
-        return self.actions.action(self.action_index(observation, explore))
+        return self.actions.action(self.action_index(self.state_of(observation), explore))
 
     def end_episode(self) -> dict[str, float]:
         self.trials += 1

@@ -103,17 +103,14 @@ class ERQLearning(Teaching, DiscreteQController):
         """The teacher's action while teaching (exploring episodes only), else greedy or exploring in Q."""
         if explore and self.teaching():
             return self.actions.action(self.teacher_index(observation))
-        return self.actions.action(self.action_index(self.state_of(observation), explore))
+        return super().act(observation, explore)
 
     def act_batch(self, observations: np.ndarray, explore: bool) -> np.ndarray:
         """The actions for N copies' observations (N, d): greedy, or the exploration policy's
         (drawn for the whole batch at once); (N, action_dim) values ((N,) indices for a discrete spec)."""
         if explore and self.teaching():
             raise ValueError("act_batch: a teacher acts on one environment at a time; teach with a single env")
-        q = self.q_values(self.state_of(observations))
-        if not np.isfinite(q).all():
-            raise LearnerDiverged(f"{type(self).__name__}: non-finite Q-values (learning step {self.steps}): "
-                                  "learning diverged")
+        q = self.finite_q_values(self.state_of(observations))
         if explore:
             indices = self.exploration.select(q, self.steps, self.trials, self.rng)
         else:
