@@ -62,7 +62,8 @@ def test_sb3_dqn_acts_with_the_er_experiments_five_voltages():
 
 @pytest.mark.parametrize("setting, budget, extra", [
     ("SB3 SAC defaults (continuous V)", EPISODE_STEPS, {"learning_starts": 500}),  # 100 updates: seconds
-    ("SB3 DQN defaults (5 actions)", 2 * EPISODE_STEPS, None)])
+    ("SB3 DQN defaults (5 actions)", 2 * EPISODE_STEPS, None),
+    ("SB3 PPO tuned (continuous V)", 2 * EPISODE_STEPS, {"n_steps": 640, "batch_size": 64})])  # past the budget: not judged
 def test_a_short_sb3_run_on_the_swingup_gives_none_or_whole_episodes_within_its_budget(setting, budget, extra):
     result = sb3_mujoco().sb3_swingup(setting, 0, budget, extra=extra)
     assert result is None or (result[0] % EPISODE_STEPS == 0 and 0 < result[0] <= budget and result[1] > 0)

@@ -1,8 +1,8 @@
 """Stable-Baselines3 on the DC-motor pendulum swing-up with the ER experiment's own criterion,
 for the time-to-learn table (`rlbench.studies.time_to_learn`).
 
-SB3 trains on `rlbench/dcsc_pendulum-swingup-v0` (`rlbench.gym`): SAC on the continuous voltage
-(Box [-3, 3] V), DQN on the experiment's 5 log-spaced actions ({-3, -0.72, 0, 0.72, 3} V, the
+SB3 trains on `rlbench/dcsc_pendulum-swingup-v0` (`rlbench.gym`): SAC and PPO on the continuous
+voltage (Box [-3, 3] V), DQN on the experiment's 5 log-spaced actions ({-3, -0.72, 0, 0.72, 3} V, the
 same `controllers.actions.ActionSet` the ER learner uses) through `DiscreteActions`. After every
 finished training episode the model's deterministic policy is judged exactly as
 `experiment_time_to_learn` judges the ER learner: `rlbench.experiment.evaluate` (greedy
@@ -37,6 +37,11 @@ SETTINGS: dict[str, tuple[str, dict[str, Any]]] = {
     "SB3 DQN tuned (5 actions)": ("DQN", {"learning_rate": 1e-3, "gamma": 0.98, "train_freq": 1,
                                           "batch_size": 64, "target_update_interval": 1000,
                                           "learning_starts": 1000}),
+    "SB3 PPO defaults (continuous V)": ("PPO", {}),
+    # rl-baselines3-zoo's Pendulum-v1 PPO (its 4 envs x 1024 steps as one env's 1024-step
+    # rollouts, no VecNormalize), with the task's gamma 0.98 in place of the zoo's 0.9 (Ts 50 ms).
+    "SB3 PPO tuned (continuous V)": ("PPO", {"n_steps": 1024, "gae_lambda": 0.95, "gamma": 0.98, "n_epochs": 10,
+                                             "learning_rate": 1e-3, "use_sde": True, "sde_sample_freq": 4}),
 }
 
 
@@ -122,6 +127,8 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
             self.reached, self.checks, self.check_s = None, 0, 0.0
 
         def _on_step(self) -> bool:
+            if self.num_timesteps > budget_steps:  # PPO collects whole rollouts past the budget
+                return False
             if not self.locals["dones"][0]:
                 return True
             start = time.perf_counter()
