@@ -132,6 +132,8 @@ def test_one_row_equals_its_row_in_a_batch_bit_for_bit():
     for k in range(len(states)):
         assert cost(states[k:k + 1], actions[k:k + 1]).tobytes() == batch[k:k + 1].tobytes()
         assert wrap_angle(states[k:k + 1]).tobytes() == wrapped[k:k + 1].tobytes()
+        # the Environment's reward: -single_row, as the batch's -cost
+        assert np.float64(-cost.single_row(states[k], actions[k])).tobytes() == (-batch[k:k + 1]).tobytes()
 
 
 def test_inline_invalid_state_check_logs_inside_suppress_physics_errors(caplog):
@@ -165,3 +167,74 @@ def test_inline_step_equals_dm_control_physics_step(integrator):
         data = physics.data.ptr
         runs.append(b"".join(f.tobytes() for f in (data.qpos, data.qvel, data.qacc, data.xpos, data.qacc_warmstart)))
     assert runs[0] == runs[1]
+
+
+def _joint_state_tasks() -> list[tuple[str, str]]:
+    from rlbench.suite.common import JointStateTask
+    return [(domain, task) for domain, tasks in suite.task_names().items() for task in tasks
+            if isinstance(getattr(suite.load(domain, task, {"random": 0}), "task", None), JointStateTask)]
+
+
+def _mjdata_bytes(data) -> bytes:
+    """Every array of an MjData, in name order (poses, forces, sensors, warm start, warnings)."""
+    return b"".join(getattr(data, name).tobytes() for name in sorted(dir(data))
+                    if not name.startswith("_") and isinstance(getattr(data, name, None), np.ndarray))
+
+
+@pytest.mark.parametrize("domain, task", _joint_state_tasks())
+def test_after_step_fast_path_leaves_mjdata_as_the_write_back_does(domain, task):
+    """When `postprocess` would change nothing, `after_step` writes nothing back and recomputes
+    only the acceleration stage (`forward_after_step`). Against the general path (postprocess,
+    write back, mj_forward) every array of mjData must match after every step, on actions up to
+    1.5x the limits (wraps, saturations and resets happen on the way)."""
+    runs, fast_steps = [], 0
+    for fast in (True, False):
+        env = suite.load(domain, task, {"random": 3})
+        if not fast:
+            env.task.leaves_unchanged = lambda state: False
+        rng, spec = np.random.default_rng(0), env.action_spec()
+        digest, timestep = [], env.reset()
+        for _ in range(1500):
+            if fast:
+                fast_steps += env.task.leaves_unchanged(env.physics.joint_state().tolist())
+            timestep = env.reset() if timestep.last() else env.step(rng.uniform(1.5 * spec.minimum, 1.5 * spec.maximum))
+            digest.append(_mjdata_bytes(env.physics.data.ptr) + np.float64(timestep.reward or 0.0).tobytes())
+        runs.append(digest)
+    assert runs[0] == runs[1]
+    if task != "pick_and_place" and not task.startswith("track"):
+        assert fast_steps > 100  # the fast path was taken
+
+
+@pytest.mark.parametrize("domain, task", _joint_state_tasks())
+def test_leaves_unchanged_only_where_postprocess_changes_nothing(domain, task):
+    """`leaves_unchanged(x)` must imply `postprocess(x) == x` bit for bit, at the edges too."""
+    env = suite.load(domain, task, {"random": 0})
+    env.reset()
+    dim = len(env.physics.joint_state())
+    rng = np.random.default_rng(1)
+    edges = [np.pi, -np.pi, np.nextafter(np.pi, 0), np.nextafter(-np.pi, 0), -0.0, 0.0, np.nan, np.inf, -np.inf,
+             1.0, -1.0, 50.0, -50.0, 1e9]
+    rows = [rng.choice(edges, dim) for _ in range(400)] + [rng.normal(0, 3, dim) for _ in range(200)]
+    for row in rows:
+        if env.task.leaves_unchanged(row.tolist()):
+            assert env.task.postprocess(row[None])[0].tobytes() == row.tobytes(), row
+
+
+@pytest.mark.parametrize("domain, task", _joint_state_tasks())
+def test_single_step_reward_and_termination_equal_the_batch_hooks(domain, task):
+    """The Environment's `get_reward` and `get_termination` take single-state fast paths; they
+    must give the bits of the batched hooks (`reward_batch`, `terminal_batch`, the transition
+    model's) for the same state and applied action, over wraps, saturations and resets."""
+    env = suite.load(domain, task, {"random": 5})
+    rng, spec, timestep = np.random.default_rng(2), env.action_spec(), env.reset()
+    for _ in range(600):
+        timestep = env.reset() if timestep.last() else env.step(rng.uniform(1.5 * spec.minimum, 1.5 * spec.maximum))
+        if timestep.first():
+            continue
+        start, applied = env.task._start_state[None], env.task._applied_action[None]
+        expected = env.task.reward_batch(start, applied)
+        if hasattr(env.task, "fall_penalty_batch"):  # track: the fall penalty on top
+            expected = expected - env.task.fall_penalty_batch(env.task.terminal_batch(env.physics.joint_state()[None]))
+        assert np.float64(timestep.reward).tobytes() == expected[0].tobytes()
+        terminal = env.task.terminal_batch(env.physics.joint_state()[None])[0]
+        assert (env.task.get_termination(env.physics) == 0.0) == terminal

@@ -87,6 +87,14 @@ class QuadraticCost:
             cost += r * actions[:, j] ** 2
         return cost
 
+    def single_row(self, state: np.ndarray, action: np.ndarray) -> float:
+        """cost of one state (2n,) and action (nu,), float64: `self(state[None], action[None])[0]`
+        bit for bit, as a Python float."""
+        if (state.shape != (len(self.state_weights),) or action.shape != (len(self.action_weights),)
+                or state.dtype != np.float64 or action.dtype != np.float64):
+            return float(self(state[None], action[None])[0])
+        return self._single(state.tolist(), action.tolist())
+
     def _single(self, state: list[float], action: list[float]) -> float:
         cost = 0.0
         for q, x in zip(self.state_weights, state):
@@ -154,14 +162,18 @@ class JointStatePhysics(dm_mujoco.Physics):
         Its generator context manager costs more than mj_forward itself on these models, so
         the warning counts are compared here; only when one grew is dm_control's own check
         replayed over the same counts, so the error and its message are dm_control's."""
-        np.copyto(self._warnings_before, self._warnings)
+        warnings = self._warnings
+        before = warnings.tobytes()  # a byte compare: the cheapest "did any count change"
         function(*args)
-        np.greater(self._warnings, self._warnings_before, out=self._new_warnings)
+        if warnings.tobytes() == before:
+            return
+        np.copyto(self._warnings_before, np.frombuffer(before, dtype=warnings.dtype).reshape(warnings.shape))
+        np.greater(warnings, self._warnings_before, out=self._new_warnings)
         if any(self._new_warnings):
-            after = self._warnings.copy()
-            self._warnings[:] = self._warnings_before
+            after = warnings.copy()
+            warnings[:] = self._warnings_before
             with self.check_invalid_state():
-                self._warnings[:] = after
+                warnings[:] = after
 
     def step(self, nstep: int = 1) -> None:
         """dm_control's `Physics.step` (its legacy split step included), check inline."""
@@ -170,6 +182,18 @@ class JointStatePhysics(dm_mujoco.Physics):
     def forward(self) -> None:
         """dm_control's `Physics.forward` (mj_forward), check inline."""
         self._checked(mujoco.mj_forward, self.model.ptr, self.data.ptr)
+
+    def forward_after_step(self) -> None:
+        """`forward()` bit for bit, right after `step` when nothing has written the state since.
+
+        dm_control's legacy step ends with `mj_step1`: the position and velocity stages are
+        already those of the current qpos and qvel, so only the acceleration stage is left
+        (`mj_forwardSkip` from mjSTAGE_VEL: actuator forces, accelerations, constraint forces,
+        acceleration sensors). Without the legacy step, the whole `mj_forward`."""
+        if self.legacy_step:
+            self._checked(mujoco.mj_forwardSkip, self.model.ptr, self.data.ptr, mujoco.mjtStage.mjSTAGE_VEL, 0)
+        else:
+            self.forward()
 
     @functools.cached_property
     def _joint_addresses(self) -> dict[str, tuple[int, int]]:
@@ -296,6 +320,7 @@ class JointStateTask(base.Task):
         self._bounds_key: tuple[bytes, bytes] | None = None
         self._bounds: tuple[np.ndarray, np.ndarray] | None = None
         self._names: dict[type, tuple[str, ...]] = {}
+        self._rate_limits = self.velocity_limit.tolist()
 
     # --- hooks shared with the transition model (vectorised over rows) ---------------------
     def postprocess(self, states: np.ndarray) -> np.ndarray:
@@ -307,6 +332,28 @@ class JointStateTask(base.Task):
         n = len(limit)
         rates = np.minimum(np.maximum(states[:, n:], -limit), limit)
         return np.concatenate((wrap_angle(states[:, :n]), rates), axis=1)
+
+    def _own(self, hook: str) -> bool:
+        """Whether `hook` is JointStateTask's own definition (not a subclass's): the single-state
+        fast paths of the Environment's hooks are exact only for those."""
+        return getattr(type(self), hook) is getattr(JointStateTask, hook)
+
+    def leaves_unchanged(self, state: list[float]) -> bool:
+        """Whether `postprocess` returns the single state `state` (Python floats) bit for bit
+        unchanged: every angle already in [-pi, pi), every rate within +-velocity_limit (NaN
+        compares False and takes `postprocess`). Checked in Python: after most steps nothing
+        needs wrapping or saturating. A subclass whose `postprocess` differs gets False unless
+        it overrides this too."""
+        if not self._own("postprocess"):
+            return False
+        n = len(self._rate_limits)
+        for angle in state[:n]:
+            if not -_PI <= angle < _PI:
+                return False
+        for rate, limit in zip(state[n:], self._rate_limits):
+            if not -limit <= rate <= limit:
+                return False
+        return True
 
     def reward_batch(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Rewards (N,) of start states (N, 2n) under applied actions (N, nu)."""
@@ -352,19 +399,31 @@ class JointStateTask(base.Task):
         physics.set_control(self._applied_action)
 
     def after_step(self, physics: JointStatePhysics) -> None:
-        physics.set_joint_state(self.postprocess(physics.joint_state()[None])[0])
+        """The state wrapped and saturated in the physics (`postprocess`), its derived
+        quantities recomputed. When nothing changes, nothing is written back and only the
+        acceleration stage is recomputed (`forward_after_step`): the same bits as
+        `set_joint_state`, at a fraction of its cost."""
+        state = physics.joint_state()
+        if self.leaves_unchanged(state.tolist()):
+            physics.forward_after_step()
+        else:
+            physics.set_joint_state(self.postprocess(state[None])[0])
 
     def get_observation(self, physics: JointStatePhysics) -> collections.OrderedDict:
         names = self._names.get(type(physics))
         if names is None:  # the names depend on the physics class only (its state_joints)
             names = self._names[type(physics)] = self.observation_names(physics)
-        state = physics.joint_state()
-        return collections.OrderedDict((name, state[i:i + 1].copy()) for i, name in enumerate(names))
+        # one entry per name, each a (1,) view of its own slot of a fresh state array
+        return collections.OrderedDict(zip(names, physics.joint_state()[:, None]))
 
     def get_reward(self, physics: JointStatePhysics) -> float:
+        if self._own("reward_batch"):  # -cost of one row on Python floats: the batch's bits
+            return -self.cost.single_row(self._start_state, self._applied_action)
         return float(self.reward_batch(self._start_state[None], self._applied_action[None])[0])
 
     def get_termination(self, physics: JointStatePhysics):
+        if self._own("terminal_batch"):  # JointStateTask's own: never terminates
+            return None
         return 0.0 if self.terminal_batch(physics.joint_state()[None])[0] else None
 
     def observation_names(self, physics: JointStatePhysics) -> tuple[str, ...]:

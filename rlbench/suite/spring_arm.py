@@ -156,6 +156,10 @@ class _ArmTask(common.JointStateTask):
         """alpha_g for each state (N,)."""
         raise NotImplementedError
 
+    def goal_angle(self, state: list[float]) -> float:
+        """alpha_g of one state (Python floats): `goal_angles` of one row."""
+        raise NotImplementedError
+
     def postprocess(self, states: np.ndarray) -> np.ndarray:
         """The end stop on alpha (clip to +-ANGLE_LIMIT, an outward rate set to 0) and the rate
         saturation to +-VELOCITY_LIMIT; entries after the arm's pass through (new array)."""
@@ -166,9 +170,24 @@ class _ArmTask(common.JointStateTask):
                                np.clip(velocity, -VELOCITY_LIMIT, VELOCITY_LIMIT)])
         return np.concatenate([arm, states[:, ARM_DIM:]], axis=1)
 
+    def leaves_unchanged(self, state: list[float]) -> bool:
+        """Whether `postprocess` leaves the single state `state` unchanged: the arm within its
+        end stops and rate limit (see `JointStateTask.leaves_unchanged`)."""
+        if type(self).postprocess is not _ArmTask.postprocess:
+            return False
+        return -ANGLE_LIMIT <= state[0] <= ANGLE_LIMIT and -VELOCITY_LIMIT <= state[1] <= VELOCITY_LIMIT
+
     def reward_batch(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        errors = np.column_stack([states[:, 0] - self.goal_angles(states), states[:, 1]])
+        errors = states[:, :ARM_DIM].copy()  # (alpha - alpha_g, alpha_d)
+        errors[:, 0] -= self.goal_angles(states)
         return -self.cost(errors, actions)
+
+    def get_reward(self, physics: Physics) -> float:
+        """`reward_batch` of the step's start state and applied action, on Python floats (the
+        same subtraction and cost, so the same bits) without numpy's per-call overhead."""
+        state = self._start_state.tolist()
+        errors = np.array([state[0] - self.goal_angle(state), state[1]])
+        return -self.cost.single_row(errors, self._applied_action)
 
     def quadratic_cost(self):
         """None: the reward is quadratic about the goal, not x'Qx (module docstring)."""
@@ -218,6 +237,9 @@ class Move(_ArmTask):
     def goal_angles(self, states: np.ndarray) -> np.ndarray:
         return np.full(states.shape[0], GOAL)
 
+    def goal_angle(self, state: list[float]) -> float:
+        return GOAL
+
     def initial_state(self) -> np.ndarray:
         if self.random_start:
             low, high = self.state_box()
@@ -234,6 +256,9 @@ class PickAndPlace(_ArmTask):
 
     def goal_angles(self, states: np.ndarray) -> np.ndarray:
         return states[:, ARM_DIM]
+
+    def goal_angle(self, state: list[float]) -> float:
+        return state[ARM_DIM]
 
     def advance_goal(self, arm: np.ndarray, goals: np.ndarray) -> np.ndarray:
         """(target, dwell) after a step, from the arm's state after it (N, 2) and the (target,
