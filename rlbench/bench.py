@@ -13,7 +13,9 @@ Ratios are printed against raw mj_step (env), against the rollout at the same N 
 against dm_control's pendulum. Learner figures (updates per second) come from the learner
 families' own bench hooks; `peak_rss_mb` is the process's peak resident memory after all of it.
 With `learning=True` (`rlbench bench --learning`): the time-to-learn table
-(`rlbench.studies.time_to_learn`), and Stable-Baselines3's DQN on the same tasks when installed.
+(`rlbench.studies.time_to_learn`), and Stable-Baselines3 on the same tasks when installed. With
+`experiments` (`--experiments all`): every experiment's time to its own success criterion over
+the seeds (`rlbench.studies.experiments_sweep`).
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ import os
 import resource
 import sys
 import time
+from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import mujoco
@@ -140,9 +143,13 @@ def task_rates(domain: str, task: str, steps: int, batches: Sequence[int]) -> di
 
 
 def run(steps: int = 20000, batches: Sequence[int] = (1, 8, 64, 256), learning: bool = False,
-        seeds: int = 5, tasks: Sequence[str] | None = None) -> dict[str, Any]:
+        seeds: int = 5, tasks: Sequence[str] | None = None, experiments: Sequence[str] = (),
+        jobs: int = 1, results_dir: Path = Path("runs/time_to_learn")) -> dict[str, Any]:
     """All figures: per task, the dm_control reference, the learners' update rates, peak memory;
-    with `learning`, the time-to-learn table. `tasks`: "domain/task" names (default: all)."""
+    with `learning`, the time-to-learn table. `tasks`: "domain/task" names (default: all).
+    `experiments`: experiment YAMLs ("all": every one in experiments/) whose time to learn over
+    `seeds` seeds is measured in `jobs` processes, each result kept in `results_dir` and reused
+    by the next call (`rlbench.studies.experiments_sweep`)."""
     from dm_control import suite as dm_suite
 
     from rlbench import suite
@@ -165,6 +172,12 @@ def run(steps: int = 20000, batches: Sequence[int] = (1, 8, 64, 256), learning: 
         from rlbench.studies.time_to_learn import time_to_learn
 
         results["time_to_learn"] = time_to_learn(seeds=seeds)
+    if experiments:
+        from rlbench.studies import experiments_sweep
+
+        paths = experiments_sweep.all_experiments() if list(experiments) == ["all"] else list(experiments)
+        rows = experiments_sweep.sweep(paths, seeds, Path(results_dir), jobs)
+        results["experiments_time_to_learn"] = experiments_sweep.table(rows)
     results["peak_rss_mb"] = peak_rss_mb()
     results["load_average_1min"] = {"start": start_load, "end": os.getloadavg()[0]}
     return results
@@ -216,6 +229,11 @@ def format_table(results: dict[str, Any]) -> str:
 
         lines += ["", "Time to learn (greedy policy optimal from every start state):", "",
                   format_time_to_learn(results["time_to_learn"])]
+    if "experiments_time_to_learn" in results:
+        from rlbench.studies import experiments_sweep
+
+        lines += ["", "Time to learn of the experiments, each to its own success criterion:", "",
+                  experiments_sweep.format_table(results["experiments_time_to_learn"])]
     load = results.get("load_average_1min", {})
     lines += ["", f"peak resident memory of this process: {results['peak_rss_mb']:.0f} MiB; 1-min load "
               f"average {load.get('start', float('nan')):.1f} at the start, {load.get('end', float('nan')):.1f} "

@@ -65,6 +65,13 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--tasks", nargs="+", help="only these domain/task names (default: all)")
     bench.add_argument("--learning", action="store_true", help="also the time-to-learn table (with SB3 if installed)")
     bench.add_argument("--seeds", type=int, default=5, help="seeds per time-to-learn entry")
+    bench.add_argument("--experiments", nargs="+", default=[], metavar="YAML",
+                       help="time to learn of these experiments to their own success criteria over --seeds "
+                            "seeds ('all': every YAML in experiments/; slow ones take minutes to an hour a seed)")
+    bench.add_argument("--jobs", type=int, default=1, help="processes for --experiments (default 1)")
+    bench.add_argument("--results", type=Path, default=Path("runs/time_to_learn"),
+                       help="where --experiments keeps each seed's result; a rerun reuses them (default: "
+                            "runs/time_to_learn)")
     add_sweep_parsers(sub)
     return parser
 
@@ -178,7 +185,7 @@ def _bench(args) -> int:
     from rlbench import bench
 
     results = bench.run(steps=args.steps, batches=args.batches, learning=args.learning, seeds=args.seeds,
-                        tasks=args.tasks)
+                        tasks=args.tasks, experiments=args.experiments, jobs=args.jobs, results_dir=args.results)
     if args.out:
         args.out.write_text(json.dumps(results, indent=2))
     print(bench.format_table(results))

@@ -2,10 +2,12 @@
 and Stable-Baselines3 on the DC pendulum swing-up with the ER experiment's criterion
 (rlbench/studies/sb3_mujoco.py; skipped when the extra is absent)."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from rlbench.studies import time_to_learn
 from rlbench.studies.time_to_learn import first_met
 
 EPISODE_STEPS = 600   # the swing-up's 3 s at Ts 5 ms
@@ -79,3 +81,37 @@ def test_sb3_is_judged_after_every_episode_by_the_experiments_criterion():
     returns = []
     assert study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns) is None
     assert len(returns) == 2 and all(r < 0 for r in returns)   # one check per finished episode
+
+
+def test_experiments_sweep_runs_each_seed_once_and_resumes_from_its_files(tmp_path, monkeypatch):
+    from rlbench.studies import experiments_sweep as sweep
+    paths = ["experiments/cleaning_robot_q_learning.yaml", "experiments/cleaning_robot_q_iteration.yaml"]
+    rows = sweep.sweep(paths, 2, tmp_path, jobs=2, quiet=True)
+    assert [(r["path"], r["seed"]) for r in rows] == [(p, s) for p in paths for s in (0, 1)]
+    online, offline = rows[0], rows[2]
+    assert online["mode"] == "online, evaluated every 50 episodes" and online["result"] is not None
+    assert offline["mode"].startswith("offline") and offline["result"][0] == 0  # a planner: no env steps
+    # the online result is the one-env time to learn at the experiment's evaluation period
+    assert tuple(online["result"])[0] == time_to_learn.experiment_time_to_learn(paths[0], 0, eval_every=50)[0]
+    summaries = sweep.table(rows)
+    assert summaries[paths[0]]["runs"] == 2 and summaries[paths[0]]["met"] == 2
+    assert "| cleaning_robot_q_learning | online, evaluated every 50 episodes (of 500 episodes) |" in sweep.format_table(summaries)
+    # a second call reuses every file: nothing is run again
+    monkeypatch.setattr(sweep, "run_one", lambda *args: pytest.fail("ran again"))
+    assert sweep.sweep(paths, 2, tmp_path, quiet=True) == rows
+
+
+def test_experiments_sweep_refuses_an_invalid_yaml_before_any_run(tmp_path):
+    from rlbench.studies import experiments_sweep as sweep
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(Path("experiments/cleaning_robot_q_learning.yaml").read_text() + "\ntraining:\n  episodes: -3\n")
+    with pytest.raises(Exception, match="episodes"):
+        sweep.sweep(["experiments/cleaning_robot_q_learning.yaml", str(bad)], 1, tmp_path / "out", quiet=True)
+    assert not (tmp_path / "out").exists()
+
+
+def test_time_to_learn_at_an_evaluation_period_is_met_at_one_of_its_evaluations():
+    path = "experiments/cleaning_robot_q_learning.yaml"
+    every = time_to_learn.experiment_time_to_learn(path, 0, eval_every=1)
+    coarse = time_to_learn.experiment_time_to_learn(path, 0, eval_every=7)
+    assert every is not None and coarse is not None and coarse[0] >= every[0]

@@ -73,8 +73,10 @@ def first_met(run_dir: Path, metric: str, threshold: float) -> tuple[int, float]
             steps = int(row["env_steps"])
             if steps == 0:
                 run = json.loads((run_dir / "summary.json").read_text())
-                drawn = run["prepare"]  # fuzzy Q-iteration counts "transitions", fitted Q-iteration "samples"
-                return int(drawn.get("transitions", drawn.get("samples"))), float(run["wall_s"])
+                # fuzzy Q-iteration counts "transitions", fitted Q-iteration "samples"; a controller
+                # that does not learn (LQR, the gait, the planners on an MDP's tables) draws none
+                drawn = run.get("prepare") or {}
+                return int(drawn.get("transitions", drawn.get("samples", 0))), float(run["wall_s"])
             return steps, wall[steps]
     return None
 
@@ -208,15 +210,17 @@ def summary(results: list[tuple[int, float] | None]) -> dict[str, Any]:
     return row
 
 
-def experiment_time_to_learn(path: str, seed: int, copies: int | None = None) -> tuple[int, float] | None:
+def experiment_time_to_learn(path: str, seed: int, copies: int | None = None,
+                             eval_every: int = 1) -> tuple[int, float] | None:
     """(env steps over all copies, training wall s) until experiment `path` with `seed` meets
     its success criterion at an evaluation, or None within its training episodes.
 
     copies None: one Environment and the runner's episode loop (`rlbench.episode.run_episode`),
-    evaluated after every episode. copies N: N copies in lockstep (`VectorEnv`, copy i seeded
-    `seed_for(seed, TRAIN_ENV, i)`) through `act_batch`/`update_batch`, evaluated each time N more
-    episodes have finished. The environment, controller and evaluation seeds are the runner's,
-    so copies None reproduces `runner_experiment`'s steps. Wall s count acting, stepping and
+    evaluated after every `eval_every` episodes (and after the last). copies N: N copies in
+    lockstep (`VectorEnv`, copy i seeded `seed_for(seed, TRAIN_ENV, i)`) through
+    `act_batch`/`update_batch`, evaluated each time N more episodes have finished. The
+    environment, controller and evaluation seeds are the runner's, so copies None reproduces
+    `runner_experiment`'s steps. Wall s count the controller's `prepare`, acting, stepping and
     learning, not the evaluations."""
     from rlbench import config as config_lib
     from rlbench.experiment import CONTROLLER, EVAL_ENV, TRAIN_ENV, evaluate, hold_steps_of, make_env, seed_for
@@ -236,7 +240,9 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None) ->
                                 np.random.default_rng(seed_for(seed, CONTROLLER)))
     hold_steps, criterion = hold_steps_of(config, env), config.success
     episodes = steps = evaluations = 0
-    wall = 0.0
+    start = time.perf_counter()
+    learner.prepare()
+    wall = time.perf_counter() - start
     while episodes < config.training.episodes:
         start = time.perf_counter()
         if copies is None:
@@ -250,6 +256,8 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None) ->
                 steps, finished = steps + copies, finished + int(done.sum())
             episodes += finished
         wall += time.perf_counter() - start
+        if copies is None and episodes % eval_every and episodes < config.training.episodes:
+            continue
         figures, _ = evaluate(config, learner, config.evaluation.episodes, seed_for(seed, EVAL_ENV, evaluations),
                               hold_steps, problem.discount)
         evaluations += 1
