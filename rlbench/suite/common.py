@@ -30,6 +30,7 @@ from rlbench_models import model_path
 TWO_PI = 2.0 * np.pi
 _PI = float(np.pi)
 _SMALL = 8  # arrays up to this size are range-checked in Python (faster than two numpy reductions)
+_RK4 = mujoco.mjtIntegrator.mjINT_RK4.value
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
@@ -54,7 +55,7 @@ def _legacy_step(model: mujoco.MjModel, data: mujoco.MjData, nstep: int) -> None
     structs, without its wrappers' attribute lookups: Euler finishes the step `mj_step1` began
     (`mj_step2`); every integrator ends with `mj_step1`, so poses and velocity terms match qpos
     and qvel."""
-    if model.opt.integrator != mujoco.mjtIntegrator.mjINT_RK4.value:
+    if model.opt.integrator != _RK4:
         mujoco.mj_step2(model, data)
         if nstep > 1:
             mujoco.mj_step(model, data, nstep - 1)
@@ -174,6 +175,10 @@ class JointStatePhysics(dm_mujoco.Physics):
             warnings[:] = self._warnings_before
             with self.check_invalid_state():
                 warnings[:] = after
+
+    def set_control(self, control) -> None:
+        """dm_control's `Physics.set_control`, on the raw mjData.ctrl (the same memory)."""
+        np.copyto(self.data.ptr.ctrl, control)
 
     def step(self, nstep: int = 1) -> None:
         """dm_control's `Physics.step` (its legacy split step included), check inline."""
