@@ -177,6 +177,10 @@ class Balance(_FurutaTask):
     def terminal_batch(self, states: np.ndarray) -> np.ndarray:
         return np.abs(states[:, 1]) > FALL_ANGLE
 
+    def get_termination(self, physics: Physics):
+        """`terminal_batch` of the current state, on the one float it reads."""
+        return 0.0 if abs(physics.pendulum_angle()) > FALL_ANGLE else None
+
 
 @dataclass(frozen=True)
 class ReferenceSchedule:
