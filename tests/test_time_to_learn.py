@@ -81,6 +81,10 @@ def test_sb3_is_judged_after_every_episode_by_the_experiments_criterion():
     returns = []
     assert study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns) is None
     assert len(returns) == 2 and all(r < 0 for r in returns)   # one check per finished episode
+    returns = []
+    assert study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns,
+                             check_every=2) is None
+    assert len(returns) == 1   # one check per two episodes
 
 
 def test_experiments_sweep_runs_each_seed_once_and_resumes_from_its_files(tmp_path, monkeypatch):

@@ -108,13 +108,18 @@ def table(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     return out
 
 
+def _seconds(value: float) -> str:
+    """Wall seconds to three significant digits (the tabular runs take milliseconds)."""
+    return f"{value:,.0f}" if value >= 100 else f"{value:.3g}"
+
+
 def format_table(summaries: dict[str, dict[str, Any]]) -> str:
     lines = ["| experiment | mode | criterion | met / runs | env steps, median [IQR] | wall s, median [IQR] |",
              "|---|---|---|---:|---:|---:|"]
     for path, row in summaries.items():
         if row["met"]:
             steps = f"{row['steps_median']:,.0f} [{row['steps_iqr'][0]:,.0f}, {row['steps_iqr'][1]:,.0f}]"
-            wall = f"{row['wall_s_median']:.1f} [{row['wall_s_iqr'][0]:.1f}, {row['wall_s_iqr'][1]:.1f}]"
+            wall = f"{_seconds(row['wall_s_median'])} [{_seconds(row['wall_s_iqr'][0])}, {_seconds(row['wall_s_iqr'][1])}]"
         else:
             steps = wall = "-"
         budget = f" (of {row['budget_episodes']} episodes)" if row["budget_episodes"] else ""

@@ -93,12 +93,14 @@ def experiment_actions(config) -> ActionSet:
 
 def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path: str = EXPERIMENT,
                 overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
-                extra: dict[str, Any] | None = None) -> tuple[int, float] | None:
+                extra: dict[str, Any] | None = None, check_every: int = 1) -> tuple[int, float] | None:
     """(env steps, training wall s) until SB3 with `SETTINGS[setting]` (seeded `seed`: torch, the
     training env's reset) meets experiment `path`'s success criterion, or None within
     `budget_steps`. `overrides`: config overrides (e.g. "success.threshold=-1e9"). `metrics`:
     each check's criterion metric is appended to it (how close a censored run came). `extra`:
-    SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test)."""
+    SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test).
+    `check_every`: judge after every k-th finished episode (an experiment's own eval_every, where
+    judging every episode would cost more than the training)."""
     import torch
     import stable_baselines3
     from stable_baselines3.common.callbacks import BaseCallback
@@ -120,16 +122,20 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
     hold_steps, criterion, discount = hold_steps_of(config, dm_env), config.success, describe(dm_env).discount
 
     class Check(BaseCallback):
-        """After every finished episode: `evaluate` the greedy policy; stop once it meets the criterion."""
+        """After every `check_every`-th finished episode: `evaluate` the greedy policy; stop once it
+        meets the criterion."""
 
         def __init__(self):
             super().__init__()
-            self.reached, self.checks, self.check_s = None, 0, 0.0
+            self.reached, self.checks, self.check_s, self.episodes = None, 0, 0.0, 0
 
         def _on_step(self) -> bool:
             if self.num_timesteps > budget_steps:  # PPO collects whole rollouts past the budget
                 return False
             if not self.locals["dones"][0]:
+                return True
+            self.episodes += 1
+            if self.episodes % check_every:
                 return True
             start = time.perf_counter()
             figures, _ = evaluate(config, GreedyActor(self.model, actions), config.evaluation.episodes,
