@@ -72,6 +72,32 @@ def raw_rate(model: mujoco.MjModel, n_substeps: int, steps: int, seed: int = 0) 
     return _rate(step, steps)
 
 
+def wrapper_cpu_us(env, n_substeps: int, steps: int, blocks: int = 9, seed: int = 0) -> float:
+    """CPU microseconds per control step that `env` adds to a bare `mj_step(model, data, n_substeps)`
+    loop on a copy of its model: both loops run in alternating blocks of `steps` steps (so both
+    see the same load), each timed with process CPU time; the best block of each is taken, and
+    the wrapper is their difference. Uniform random actions, resets included."""
+    rng = np.random.default_rng(seed)
+    spec = env.action_spec()
+    actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))
+    model = env.physics.model.ptr
+    data = mujoco.MjData(model)
+    controls = np.broadcast_to(actions.reshape(steps, -1), (steps, model.nu))
+    timestep = env.reset()
+    best_env = best_raw = float("inf")
+    for _ in range(blocks):
+        start = time.process_time()
+        for action in actions:
+            timestep = env.reset() if timestep.last() else env.step(action)
+        best_env = min(best_env, time.process_time() - start)
+        start = time.process_time()
+        for control in controls:
+            data.ctrl[:] = control
+            mujoco.mj_step(model, data, nstep=n_substeps)
+        best_raw = min(best_raw, time.process_time() - start)
+    return 1e6 * (best_env - best_raw) / steps
+
+
 def batched_rate(transition_model, batch: int, repeats: int = 20, seed: int = 0) -> float:
     """(state, action) control steps per second of a batched transition model at batch size `batch`."""
     rng = np.random.default_rng(seed)
@@ -131,6 +157,7 @@ def task_rates(domain: str, task: str, steps: int, batches: Sequence[int]) -> di
     n_sub = int(round(env.control_timestep() / physics.model.opt.timestep))
     row = {"env_steps_per_s": env_rate(env, steps),
            "raw_mj_step_per_s": raw_rate(physics.model.ptr, n_sub, steps),
+           "wrapper_cpu_us": wrapper_cpu_us(env, n_sub, steps),
            "physics_substeps": n_sub, "rollout_per_s": {}, "vector_per_s": {}}
     model = env.task.transition_model(physics)
     row["vector_batched"] = batched = VectorEnv(domain, task, [0]).batched
@@ -159,6 +186,7 @@ def run(steps: int = 20000, batches: Sequence[int] = (1, 8, 64, 256), learning: 
     pendulum_substeps = int(round(pendulum.control_timestep() / pendulum.physics.model.opt.timestep))
     reference = {"env_steps_per_s": env_rate(pendulum, steps),
                  "raw_mj_step_per_s": raw_rate(pendulum.physics.model.ptr, pendulum_substeps, steps),
+                 "wrapper_cpu_us": wrapper_cpu_us(pendulum, pendulum_substeps, steps),
                  "physics_substeps": pendulum_substeps}
     results: dict[str, Any] = {"dm_control pendulum/swingup": reference, "tasks": {}, "batches": list(batches)}
     for domain, task in suite.ALL_TASKS:
@@ -196,16 +224,19 @@ def _env_line(name: str, row: dict[str, Any], reference: dict[str, Any]) -> str:
     return (f"| {name} | {row['physics_substeps']} | {row['raw_mj_step_per_s']:,.0f} | "
             f"{row['env_steps_per_s']:,.0f} | {row['env_steps_per_s'] / row['raw_mj_step_per_s']:.3f} | "
             f"{row['env_steps_per_s'] / reference['env_steps_per_s']:.2f} | {wrapper_us(row):.0f} | "
-            f"{wrapper_us(row) / wrapper_us(reference):.2f} |")
+            f"{wrapper_us(row) / wrapper_us(reference):.2f} | {row['wrapper_cpu_us']:.1f} | "
+            f"{row['wrapper_cpu_us'] / reference['wrapper_cpu_us']:.2f} |")
 
 
 def format_table(results: dict[str, Any]) -> str:
     reference = results["dm_control pendulum/swingup"]
     batches = results.get("batches", [])
     lines = ["Control steps per second; wrapper = microseconds per step the environment adds to bare mj_step "
-             "(the fair comparison across models with different sub-steps).", "",
+             "(the fair comparison across models with different sub-steps): from the wall-clock rates, and as "
+             "CPU time with the two loops alternating (best block of each; steadier on a loaded machine).", "",
              "| task | substeps | raw mj_step /s | env /s | env / raw | env / dm_control | wrapper us | "
-             "wrapper / dm_control's |", "|---|---:|---:|---:|---:|---:|---:|---:|",
+             "wrapper / dm_control's | wrapper CPU us | CPU wrapper / dm_control's |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
              _env_line("dm_control pendulum/swingup (reference)", reference, reference)]
     for name, row in results["tasks"].items():
         lines.append(_env_line(name, row, reference))

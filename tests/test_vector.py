@@ -110,10 +110,12 @@ def test_bench_measures_the_vector_against_its_rollout():
     track = bench.task_rates("rotary_pendulum", "track", steps=20, batches=(1, 64))
     assert not track["vector_batched"] and set(track["vector_per_s"]) == {1}  # per copy: N <= PER_COPY_MAX
     assert set(track["rollout_per_s"]) == {1, 64}                            # it has a model all the same
-    reference = {"env_steps_per_s": 1e4, "raw_mj_step_per_s": 1e5, "physics_substeps": 1}
+    assert np.isfinite(row["wrapper_cpu_us"])
+    reference = {"env_steps_per_s": 1e4, "raw_mj_step_per_s": 1e5, "physics_substeps": 1, "wrapper_cpu_us": 20.0}
     table = bench.format_table({"dm_control pendulum/swingup": reference, "batches": [1, 64], "peak_rss_mb": 1.0,
                                 "tasks": {"dcsc_pendulum/swingup": row, "rotary_pendulum/track": track}})
     assert "| rotary_pendulum/track | per copy |" in table and "| dcsc_pendulum/swingup | batched |" in table
+    assert f"| {row['wrapper_cpu_us']:.1f} | {row['wrapper_cpu_us'] / 20.0:.2f} |" in table
 
 
 def test_one_row_equals_its_row_in_a_batch_bit_for_bit():
