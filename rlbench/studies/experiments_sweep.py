@@ -117,11 +117,7 @@ def format_table(summaries: dict[str, dict[str, Any]]) -> str:
     lines = ["| experiment | mode | criterion | met / runs | env steps, median [IQR] | wall s, median [IQR] |",
              "|---|---|---|---:|---:|---:|"]
     for path, row in summaries.items():
-        if row["met"]:
-            steps = f"{row['steps_median']:,.0f} [{row['steps_iqr'][0]:,.0f}, {row['steps_iqr'][1]:,.0f}]"
-            wall = f"{_seconds(row['wall_s_median'])} [{_seconds(row['wall_s_iqr'][0])}, {_seconds(row['wall_s_iqr'][1])}]"
-        else:
-            steps = wall = "-"
+        steps, wall = time_to_learn.summary_cells(row, _seconds)
         budget = f" (of {row['budget_episodes']} episodes)" if row["budget_episodes"] else ""
         lines.append(f"| {Path(path).stem} | {row['mode']}{budget} | {row['criterion']} | "
                      f"{row['met']} / {row['runs']} | {steps} | {wall} |")

@@ -324,15 +324,20 @@ def time_to_learn(seeds: int = 5, copies: tuple[int, ...] = (8, 64), sb3: bool |
     return table
 
 
+def summary_cells(row: dict[str, Any], seconds: Callable[[float], str] = "{:.3f}".format) -> tuple[str, str]:
+    """The table cells "median [IQR]" of a `summary`'s env steps and wall s ("-" when none met)."""
+    if not row["met"]:
+        return "-", "-"
+    steps = f"{row['steps_median']:,.0f} [{row['steps_iqr'][0]:,.0f}, {row['steps_iqr'][1]:,.0f}]"
+    wall = f"{seconds(row['wall_s_median'])} [{seconds(row['wall_s_iqr'][0])}, {seconds(row['wall_s_iqr'][1])}]"
+    return steps, wall
+
+
 def format_time_to_learn(table: dict[str, dict[str, Any]]) -> str:
     lines = ["| task and learner | setting | met / runs | env steps, median [IQR] | wall s, median [IQR] |",
              "|---|---|---:|---:|---:|"]
     for label, rows in table.items():
         for setting, row in rows.items():
-            if row["met"]:
-                steps = f"{row['steps_median']:,.0f} [{row['steps_iqr'][0]:,.0f}, {row['steps_iqr'][1]:,.0f}]"
-                wall = f"{row['wall_s_median']:.3f} [{row['wall_s_iqr'][0]:.3f}, {row['wall_s_iqr'][1]:.3f}]"
-            else:
-                steps = wall = "-"
+            steps, wall = summary_cells(row)
             lines.append(f"| {label} | {setting} | {row['met']} / {row['runs']} | {steps} | {wall} |")
     return "\n".join(lines)
