@@ -20,14 +20,14 @@ the seeds (`rlbench.studies.experiments_sweep`).
 from __future__ import annotations
 
 import os
-import resource
-import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import mujoco
 import numpy as np
+
+from rlbench.memory import peak_rss_mb
 
 
 def _rate(step: Callable[[], None], steps: int) -> float:
@@ -137,12 +137,6 @@ def vector_rate(vector, steps: int, seed: int = 0) -> float:
     for i in range(10, lockstep + 10):
         vector.step(actions[i])
     return vector.num_envs * lockstep / (time.perf_counter() - start)
-
-
-def peak_rss_mb() -> float:
-    """This process's peak resident memory so far, MiB."""
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return peak / (1024 * 1024) if sys.platform == "darwin" else peak / 1024  # bytes on macOS, KiB on Linux
 
 
 def task_rates(domain: str, task: str, steps: int, batches: Sequence[int]) -> dict[str, Any] | None:

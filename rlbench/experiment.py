@@ -22,6 +22,7 @@ from rlbench import config as config_lib
 from rlbench import rundir
 from rlbench.artifacts import RunArtifacts
 from rlbench.episode import EpisodeResult, SimulationDiverged, run_episode
+from rlbench.memory import peak_rss_mb
 from rlbench.problem import control_timestep, describe, random_state, set_random_state
 from rlbench.stopping import StopRequests
 
@@ -316,6 +317,7 @@ class Run:
             "eval_mean_discounted_return": final.get("mean_discounted_return"),
             "eval_success_rate": final.get("success_rate"),
             "prepare": self.prepare_figures,
+            "peak_rss_mib": round(peak_rss_mb(), 1),  # the process's (`rlbench train`: this run's)
             "criterion": (f"final evaluation {cfg.metric} >= {cfg.threshold} over {self.config.evaluation.episodes} "
                           f"episodes (an episode succeeds when the task's success region holds for its last "
                           f"{cfg.hold_seconds} s)"),

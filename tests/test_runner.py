@@ -63,6 +63,7 @@ def test_train_writes_the_whole_run_directory_and_video(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["success"] is True, summary
     assert "success_rate >= 1.0" in summary["criterion"]
+    assert 50 < summary["peak_rss_mib"] < 1e5   # the process's peak resident memory, MiB
     config = yaml.safe_load((out / "config.yaml").read_text())
     assert config["seed"] == 0 and config["_provenance"]["versions"]["mujoco"]
     assert len(_csv(out / "eval.csv")) == 1
