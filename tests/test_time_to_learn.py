@@ -119,3 +119,15 @@ def test_time_to_learn_at_an_evaluation_period_is_met_at_one_of_its_evaluations(
     every = time_to_learn.experiment_time_to_learn(path, 0, eval_every=1)
     coarse = time_to_learn.experiment_time_to_learn(path, 0, eval_every=7)
     assert every is not None and coarse is not None and coarse[0] >= every[0]
+
+
+def test_time_to_learn_finds_the_runners_first_evaluation_meeting_the_criterion(tmp_path):
+    """`experiment_time_to_learn` (no run directory, stops at the first success) must find the
+    env steps at which the runner's own run (`runner_experiment`, its eval.csv) first meets the
+    criterion, at the same evaluation period: same seeds, same episodes, same evaluations."""
+    path = "experiments/dcsc_pendulum_swingup_er_q_learning.yaml"
+    overrides = ("training.episodes=16", "success.threshold=-22000")   # met at the 3rd evaluation (7,200 steps)
+    runner = time_to_learn.runner_experiment(path, 0, tmp_path, eval_every=4, overrides=overrides)
+    direct = time_to_learn.experiment_time_to_learn(path, 0, eval_every=4, overrides=overrides)
+    assert runner is not None and direct is not None
+    assert direct[0] == runner[0] > 4 * 600   # after the first evaluation (4 episodes of 600 steps)

@@ -81,13 +81,15 @@ def first_met(run_dir: Path, metric: str, threshold: float) -> tuple[int, float]
     return None
 
 
-def runner_experiment(path: str, seed: int, root: Path) -> tuple[int, float] | None:
-    """Trains experiment `path` with `seed` (evaluating after every episode; no recording or
-    video) in a run under `root`, then `first_met` on its criterion (for the offline learners)."""
+def runner_experiment(path: str, seed: int, root: Path, eval_every: int = 1,
+                      overrides: tuple[str, ...] = ()) -> tuple[int, float] | None:
+    """Trains experiment `path` with `seed` (evaluating after every `eval_every` episodes; no
+    recording or video; config `overrides` last) in a run under `root`, then `first_met` on its
+    criterion (for the offline learners)."""
     from rlbench import config as config_lib
     from rlbench.experiment import Run
-    config = config_lib.load(path, [f"seed={seed}", "training.eval_every=1", "recording.enabled=false",
-                                    "video.enabled=false"])
+    config = config_lib.load(path, [f"seed={seed}", f"training.eval_every={eval_every}", "recording.enabled=false",
+                                    "video.enabled=false", *overrides])
     run = Run.create(config, root / f"{config.name}_seed{seed}", root, quiet=True)
     run.train()
     return first_met(run.run_dir, config.success.metric, config.success.threshold)
@@ -210,8 +212,8 @@ def summary(results: list[tuple[int, float] | None]) -> dict[str, Any]:
     return row
 
 
-def experiment_time_to_learn(path: str, seed: int, copies: int | None = None,
-                             eval_every: int = 1) -> tuple[int, float] | None:
+def experiment_time_to_learn(path: str, seed: int, copies: int | None = None, eval_every: int = 1,
+                             overrides: tuple[str, ...] = ()) -> tuple[int, float] | None:
     """(env steps over all copies, training wall s) until experiment `path` with `seed` meets
     its success criterion at an evaluation, or None within its training episodes.
 
@@ -221,13 +223,13 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None,
     `act_batch`/`update_batch`, evaluated each time N more episodes have finished. The
     environment, controller and evaluation seeds are the runner's, so copies None reproduces
     `runner_experiment`'s steps. Wall s count the controller's `prepare`, acting, stepping and
-    learning, not the evaluations."""
+    learning, not the evaluations. `overrides`: config overrides after the seed."""
     from rlbench import config as config_lib
     from rlbench.experiment import CONTROLLER, EVAL_ENV, TRAIN_ENV, evaluate, hold_steps_of, make_env, seed_for
     from rlbench.episode import run_episode as run_runner_episode
     from rlbench.problem import describe
 
-    config = config_lib.load(path, [f"seed={seed}"])
+    config = config_lib.load(path, [f"seed={seed}", *overrides])
     if copies is None:
         env = make_env(config, seed_for(seed, TRAIN_ENV))
         problem = describe(env)
