@@ -325,7 +325,6 @@ class JointStateTask(base.Task):
         self._bounds_key: tuple[bytes, bytes] | None = None
         self._bounds: tuple[np.ndarray, np.ndarray] | None = None
         self._names: dict[type, tuple[str, ...]] = {}
-        self._rate_limits = self.velocity_limit.tolist()
 
     # --- hooks shared with the transition model (vectorised over rows) ---------------------
     def postprocess(self, states: np.ndarray) -> np.ndarray:
@@ -351,11 +350,12 @@ class JointStateTask(base.Task):
         it overrides this too."""
         if not self._own("postprocess"):
             return False
-        n = len(self._rate_limits)
+        limits = self.velocity_limit.tolist()
+        n = len(limits)
         for angle in state[:n]:
             if not -_PI <= angle < _PI:
                 return False
-        for rate, limit in zip(state[n:], self._rate_limits):
+        for rate, limit in zip(state[n:], limits):
             if not -limit <= rate <= limit:
                 return False
         return True
