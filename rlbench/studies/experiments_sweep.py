@@ -13,12 +13,11 @@ criterion, in parallel processes and resumable, for `rlbench bench --learning --
 
 Each (experiment, seed) result is one JSON file in `results_dir`, written as soon as it
 finishes; a later call with the same directory reuses those files, so an interrupted sweep
-loses only the runs that were in flight. Workers run one torch thread each.
+loses only the runs that were in flight. Each run sets torch to one thread.
 """
 from __future__ import annotations
 
 import json
-import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -83,7 +82,6 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
             else:
                 todo.append((path, seed))
     if todo:
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
         with ProcessPoolExecutor(max_workers=jobs) as pool, \
                 tqdm(total=len(todo), desc="time to learn", unit="run", disable=quiet) as bar:
             futures = {pool.submit(run_one, path, seed, results_dir): (path, seed) for path, seed in todo}
