@@ -205,6 +205,8 @@ def test_a_signal_stops_training_at_the_episode_boundary_with_a_checkpoint_there
     whole = Run.create(config_lib.validate(LEARNER), tmp_path / "whole", tmp_path, quiet=True)
     whole.train()
     started, original = [], experiment.run_episode
+    # the handlers this process started with (SIG_IGN for SIGINT when launched in the background)
+    handlers = {number: signal.getsignal(number) for number in (signal.SIGINT, signal.SIGTERM)}
 
     def signalled(*args, **kwargs):
         if kwargs["explore"]:
@@ -220,7 +222,7 @@ def test_a_signal_stops_training_at_the_episode_boundary_with_a_checkpoint_there
     assert "interrupted after training episode 7" in capsys.readouterr().err
     assert json.loads((tmp_path / "stopped" / "summary.json").read_text())["status"] == "interrupted"
     assert Run.open(tmp_path / "stopped", quiet=True).episode == 7
-    assert signal.getsignal(signal_number) is not None and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert {number: signal.getsignal(number) for number in handlers} == handlers   # restored after the run
     assert main(["train", "--resume", str(tmp_path / "stopped"), "--quiet"]) == 0
     strip = lambda rows: [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]  # noqa: E731
     assert strip(_csv(tmp_path / "stopped" / "metrics.csv")) == strip(_csv(tmp_path / "whole" / "metrics.csv"))

@@ -27,11 +27,12 @@ GRID = ["controller.params.lam=0,0.9"]
 
 
 def _results(run_dir: Path):
-    """What a run learned and measured, wall-clock figures aside."""
+    """What a run learned and measured, the process's figures (wall clock, peak memory) aside."""
     with open(run_dir / "metrics.csv", newline="") as f:
         metrics = [{k: v for k, v in row.items() if k != "wall_s"} for row in csv.DictReader(f)]
     summary = json.loads((run_dir / "summary.json").read_text())
     summary.pop("wall_s")
+    summary.pop("peak_rss_mib")
     return metrics, (run_dir / "eval.csv").read_text(), summary
 
 
