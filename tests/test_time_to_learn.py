@@ -131,3 +131,20 @@ def test_time_to_learn_finds_the_runners_first_evaluation_meeting_the_criterion(
     direct = time_to_learn.experiment_time_to_learn(path, 0, eval_every=4, overrides=overrides)
     assert runner is not None and direct is not None
     assert direct[0] == runner[0] > 4 * 600   # after the first evaluation (4 episodes of 600 steps)
+
+
+def test_experiments_sweep_reruns_an_interrupted_offline_run_and_counts_a_divergence_as_not_met(tmp_path, monkeypatch):
+    from rlbench.episode import SimulationDiverged
+    from rlbench.studies import experiments_sweep as sweep
+    offline = "experiments/cleaning_robot_q_iteration.yaml"
+    stale = tmp_path / "runs" / "cleaning_robot_q_iteration_seed0" / "cleaning_robot_q_iteration_seed0"
+    stale.mkdir(parents=True)
+    (stale / "config.yaml").write_text("left by an interrupted call\n")   # its result was never saved
+    assert sweep.run_one(offline, 0, tmp_path)["result"] == [0, pytest.approx(0.0, abs=5.0)]
+
+    def diverges(*args, **kwargs):
+        raise SimulationDiverged("qpos is not finite")
+    monkeypatch.setattr(time_to_learn, "experiment_time_to_learn", diverges)
+    row = sweep.run_one("experiments/cleaning_robot_q_learning.yaml", 0, tmp_path)
+    assert row["result"] is None and row["error"] == "SimulationDiverged: qpos is not finite"
+    assert json.loads(sweep.result_path(tmp_path, "experiments/cleaning_robot_q_learning.yaml", 0).read_text()) == row

@@ -11,13 +11,15 @@ criterion, in parallel processes and resumable, for `rlbench bench --learning --
   that does not learn from data: LQR, the gait, the planners on an MDP's tables) and the whole
   run's wall s.
 
-Each (experiment, seed) result is one JSON file in `results_dir`, written as soon as it
-finishes; a later call with the same directory reuses those files, so an interrupted sweep
+A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
+kept in the result's "error". Each (experiment, seed) result is one JSON file in `results_dir`,
+written as soon as it finishes; a later call with the same directory reuses those files, so an interrupted sweep
 loses only the runs that were in flight. Each run sets torch to one thread.
 """
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -40,21 +42,30 @@ def result_path(results_dir: Path, path: str, seed: int) -> Path:
 def run_one(path: str, seed: int, results_dir: Path) -> dict[str, Any]:
     """Time to learn of experiment `path` with `seed` (module docstring), saved to its JSON file."""
     import torch
+    from controllers.base import LearnerDiverged
     from rlbench import config as config_lib
+    from rlbench.episode import SimulationDiverged
 
     torch.set_num_threads(1)
     config = config_lib.load(path)
     wall, cpu = time.perf_counter(), time.process_time()
-    if config.training.episodes:
-        mode = f"online, evaluated every {config.training.eval_every} episodes"
-        result = time_to_learn.experiment_time_to_learn(path, seed, eval_every=config.training.eval_every)
-    else:
-        mode = "offline or fixed (model transitions)"
-        result = time_to_learn.runner_experiment(path, seed, results_dir / "runs")
+    error = None
+    online = config.training.episodes > 0
+    mode = f"online, evaluated every {config.training.eval_every} episodes" if online else \
+        "offline or fixed (model transitions)"
+    try:
+        if online:
+            result = time_to_learn.experiment_time_to_learn(path, seed, eval_every=config.training.eval_every)
+        else:
+            runs = results_dir / "runs" / f"{Path(path).stem}_seed{seed}"
+            shutil.rmtree(runs, ignore_errors=True)  # what an interrupted call left: its result was never saved
+            result = time_to_learn.runner_experiment(path, seed, runs)
+    except (SimulationDiverged, LearnerDiverged) as err:  # a run that diverges has not met the criterion
+        result, error = None, f"{type(err).__name__}: {err}"
     row = {"path": path, "seed": seed, "mode": mode, "result": None if result is None else list(result),
            "criterion": f"{config.success.metric} >= {config.success.threshold}",
            "budget_episodes": config.training.episodes, "total_wall_s": time.perf_counter() - wall,
-           "cpu_s": time.process_time() - cpu}
+           "cpu_s": time.process_time() - cpu, **({"error": error} if error else {})}
     target = result_path(results_dir, path, seed)
     temporary = target.with_suffix(".tmp")
     temporary.write_text(json.dumps(row, indent=1))
