@@ -56,12 +56,17 @@ def env_rate(env, steps: int, seed: int = 0) -> float:
     return _rate(step, steps)
 
 
+def random_controls(model: mujoco.MjModel, count: int, rng: np.random.Generator) -> np.ndarray:
+    """`count` controls (count, nu), uniform in the actuators' control ranges: what the bare
+    mj_step loops feed (the model's actuators, which need not match a task's action spec)."""
+    low, high = model.actuator_ctrlrange.T
+    return rng.uniform(low, high, size=(count, model.nu))
+
+
 def raw_rate(model: mujoco.MjModel, n_substeps: int, steps: int, seed: int = 0) -> float:
     """Control steps per second of bare `mj_step` on `model` (n_substeps physics steps each)."""
     data = mujoco.MjData(model)
-    rng = np.random.default_rng(seed)
-    low, high = model.actuator_ctrlrange.T
-    controls = rng.uniform(low, high, size=(1024, model.nu))
+    controls = random_controls(model, 1024, np.random.default_rng(seed))
     state = {"i": 0}
 
     def step():
@@ -82,7 +87,7 @@ def wrapper_cpu_us(env, n_substeps: int, steps: int, blocks: int = 9, seed: int 
     actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))
     model = env.physics.model.ptr
     data = mujoco.MjData(model)
-    controls = np.broadcast_to(actions.reshape(steps, -1), (steps, model.nu))
+    controls = random_controls(model, steps, rng)
     timestep = env.reset()
     best_env = best_raw = float("inf")
     for _ in range(blocks):

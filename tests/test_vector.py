@@ -111,6 +111,10 @@ def test_bench_measures_the_vector_against_its_rollout():
     assert not track["vector_batched"] and set(track["vector_per_s"]) == {1}  # per copy: N <= PER_COPY_MAX
     assert set(track["rollout_per_s"]) == {1, 64}                            # it has a model all the same
     assert np.isfinite(row["wrapper_cpu_us"])
+    # the bare loop drives the model's actuators, which need not match the action spec (the walker)
+    walker = suite.load("walker", "walk", {"random": 0})
+    assert walker.action_spec().shape[0] != walker.physics.model.nu
+    assert np.isfinite(bench.wrapper_cpu_us(walker, 20, steps=5, blocks=1))
     reference = {"env_steps_per_s": 1e4, "raw_mj_step_per_s": 1e5, "physics_substeps": 1, "wrapper_cpu_us": 20.0}
     table = bench.format_table({"dm_control pendulum/swingup": reference, "batches": [1, 64], "peak_rss_mb": 1.0,
                                 "tasks": {"dcsc_pendulum/swingup": row, "rotary_pendulum/track": track}})
