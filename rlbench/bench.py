@@ -170,12 +170,13 @@ def task_rates(domain: str, task: str, steps: int, batches: Sequence[int]) -> di
 
 def run(steps: int = 20000, batches: Sequence[int] = (1, 8, 64, 256), learning: bool = False,
         seeds: int = 5, tasks: Sequence[str] | None = None, experiments: Sequence[str] = (),
-        jobs: int = 1, results_dir: Path = Path("runs/time_to_learn")) -> dict[str, Any]:
+        jobs: int = 1, results_dir: Path = Path("runs/time_to_learn"), sb3: Sequence[str] = ()) -> dict[str, Any]:
     """All figures: per task, the dm_control reference, the learners' update rates, peak memory;
     with `learning`, the time-to-learn table. `tasks`: "domain/task" names (default: all).
     `experiments`: experiment YAMLs ("all": every one in experiments/) whose time to learn over
     `seeds` seeds is measured in `jobs` processes, each result kept in `results_dir` and reused
-    by the next call (`rlbench.studies.experiments_sweep`)."""
+    by the next call (`rlbench.studies.experiments_sweep`), with the SB3 settings `sb3` (short
+    names) next to each online one."""
     from dm_control import suite as dm_suite
 
     from rlbench import suite
@@ -203,7 +204,7 @@ def run(steps: int = 20000, batches: Sequence[int] = (1, 8, 64, 256), learning: 
         from rlbench.studies import experiments_sweep
 
         paths = experiments_sweep.all_experiments() if list(experiments) == ["all"] else list(experiments)
-        rows = experiments_sweep.sweep(paths, seeds, Path(results_dir), jobs)
+        rows = experiments_sweep.sweep(paths, seeds, Path(results_dir), jobs, sb3=sb3)
         results["experiments_time_to_learn"] = experiments_sweep.table(rows)
     results["peak_rss_mb"] = peak_rss_mb()
     results["load_average_1min"] = {"start": start_load, "end": os.getloadavg()[0]}

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from rlbench.sweep_cli import add_parsers as add_sweep_parsers, report_command, sweep_command
+from rlbench.studies import sb3_settings
 
 EXAMPLES = """examples:
   rlbench train experiments/rotary_pendulum_swingup_energy_lqr.yaml
@@ -69,6 +70,10 @@ def _parser() -> argparse.ArgumentParser:
                        help="time to learn of these experiments to their own success criteria over --seeds "
                             "seeds ('all': every YAML in experiments/; slow ones take minutes to an hour a seed)")
     bench.add_argument("--jobs", type=int, default=1, help="processes for --experiments (default 1)")
+    bench.add_argument("--sb3", nargs="*", metavar="SETTING", choices=sorted(sb3_settings.SLUGS),
+                       help="with --experiments: also Stable-Baselines3 next to each online experiment, on its task, "
+                            f"criterion and budget (settings: {', '.join(sorted(sb3_settings.SLUGS))}; bare: "
+                            f"{' '.join(sb3_settings.DEFAULTS)}; extra `bench`)")
     bench.add_argument("--results", type=Path, default=Path("runs/time_to_learn"),
                        help="where --experiments keeps each seed's result; a rerun reuses them (default: "
                             "runs/time_to_learn)")
@@ -185,7 +190,8 @@ def _bench(args) -> int:
     from rlbench import bench
 
     results = bench.run(steps=args.steps, batches=args.batches, learning=args.learning, seeds=args.seeds,
-                        tasks=args.tasks, experiments=args.experiments, jobs=args.jobs, results_dir=args.results)
+                        tasks=args.tasks, experiments=args.experiments, jobs=args.jobs, results_dir=args.results,
+                        sb3=sb3_settings.chosen(args.sb3))
     if args.out:
         args.out.write_text(json.dumps(results, indent=2))
     print(bench.format_table(results))

@@ -63,26 +63,26 @@ def test_sb3_dqn_acts_with_the_er_experiments_five_voltages():
 
 
 @pytest.mark.parametrize("setting, budget, extra", [
-    ("SB3 SAC defaults (continuous V)", EPISODE_STEPS, {"learning_starts": 500}),  # 100 updates: seconds
-    ("SB3 DQN defaults (5 actions)", 2 * EPISODE_STEPS, None),
-    ("SB3 PPO tuned (continuous V)", 2 * EPISODE_STEPS, {"n_steps": 640, "batch_size": 64})])  # past the budget: not judged
+    ("SB3 SAC defaults", EPISODE_STEPS, {"learning_starts": 500}),  # 100 updates: seconds
+    ("SB3 DQN defaults", 2 * EPISODE_STEPS, None),
+    ("SB3 PPO tuned", 2 * EPISODE_STEPS, {"n_steps": 640, "batch_size": 64})])  # past the budget: not judged
 def test_a_short_sb3_run_on_the_swingup_gives_none_or_whole_episodes_within_its_budget(setting, budget, extra):
-    result = sb3_mujoco().sb3_swingup(setting, 0, budget, extra=extra)
+    result = sb3_mujoco().sb3_time_to_learn(setting, 0, budget, extra=extra)
     assert result is None or (result[0] % EPISODE_STEPS == 0 and 0 < result[0] <= budget and result[1] > 0)
 
 
 def test_sb3_is_judged_after_every_episode_by_the_experiments_criterion():
     study = sb3_mujoco()
-    setting = "SB3 DQN defaults (5 actions)"
+    setting = "SB3 DQN defaults"
     # every return meets a threshold of -1e9: the check after the first episode stops the run
-    steps, wall = study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=-1e9",))
+    steps, wall = study.sb3_time_to_learn(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=-1e9",))
     assert steps == EPISODE_STEPS and wall > 0
     # every reward is a cost (<= 0): no policy reaches a return of 1, the run is censored
     returns = []
-    assert study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns) is None
+    assert study.sb3_time_to_learn(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns) is None
     assert len(returns) == 2 and all(r < 0 for r in returns)   # one check per finished episode
     returns = []
-    assert study.sb3_swingup(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns,
+    assert study.sb3_time_to_learn(setting, 0, 2 * EPISODE_STEPS, overrides=("success.threshold=1",), metrics=returns,
                              check_every=2) is None
     assert len(returns) == 1   # one check per two episodes
 
@@ -148,3 +148,56 @@ def test_experiments_sweep_reruns_an_interrupted_offline_run_and_counts_a_diverg
     row = sweep.run_one("experiments/cleaning_robot_q_learning.yaml", 0, tmp_path)
     assert row["result"] is None and row["error"] == "SimulationDiverged: qpos is not finite"
     assert json.loads(sweep.result_path(tmp_path, "experiments/cleaning_robot_q_learning.yaml", 0).read_text()) == row
+
+
+SPRING_ARM = "experiments/spring_arm_move_er_q_learning.yaml"   # 60-step episodes (3 s at Ts 50 ms), never terminates
+
+
+def test_sb3_settings_apply_to_the_experiments_actions():
+    study = sb3_mujoco()
+    from rlbench import config as config_lib
+    spring, cascade, grid = (config_lib.load(path) for path in (
+        SPRING_ARM, "experiments/rotary_pendulum_track_actor_critic_cascade.yaml", "experiments/gridworld_q_learning.yaml"))
+    assert study.applies("SB3 DQN defaults", spring) and study.applies("SB3 PPO defaults", spring)
+    # the cascade's inner actor is continuous: no discrete actions for DQN
+    assert not study.applies("SB3 DQN tuned", cascade) and study.applies("SB3 SAC defaults", cascade)
+    # an MDP's observation is a state index: not a vector for SB3's MLPs (section 3's DQN rows are separate)
+    assert not any(study.applies(setting, grid) for setting in study.SETTINGS)
+    with pytest.raises(ValueError, match="does not apply"):
+        study.sb3_time_to_learn("SB3 PPO defaults", 0, None, "experiments/gridworld_q_learning.yaml", budget_episodes=1)
+
+
+def test_sb3_with_an_episode_budget_is_judged_at_its_period_and_after_its_last_episode():
+    study = sb3_mujoco()
+    checks = []
+    assert study.sb3_time_to_learn("SB3 DQN defaults", 0, None, SPRING_ARM, overrides=("success.threshold=2",),
+                                   metrics=checks, check_every=2, budget_episodes=5) is None
+    assert len(checks) == 3   # after episodes 2, 4 and the budget's last, 5; then it stops
+    # a criterion every policy meets: met at the first check, after 2 whole episodes
+    steps, wall = study.sb3_time_to_learn("SB3 PPO tuned", 0, None, SPRING_ARM, overrides=("success.threshold=0",),
+                                          check_every=2, budget_episodes=5)
+    assert steps == 2 * 60 and wall > 0
+
+
+def test_experiments_sweep_times_sb3_next_to_the_experiment_and_resumes(tmp_path, monkeypatch):
+    sb3_mujoco()
+    from rlbench.studies import experiments_sweep as sweep
+    from rlbench import config as config_lib
+    short = tmp_path / "spring_arm_short.yaml"   # 4 episodes, evaluated every 2
+    short.write_text(Path(SPRING_ARM).read_text().replace("episodes: 200", "episodes: 4").replace("eval_every: 20", "eval_every: 2"))
+    assert config_lib.load(str(short)).training.episodes == 4
+    with pytest.raises(config_lib.ConfigError, match="allowed: .*'ppo'"):
+        sweep.sweep([str(short)], 1, tmp_path / "out", quiet=True, sb3=["td3"])
+    # DQN applies (the experiment's 3 torques); an offline experiment gets no SB3 rows
+    offline = "experiments/spring_arm_move_lqr.yaml"
+    assert sweep.learners(str(short), ["dqn", "ppo"]) == ["experiment", "SB3 DQN defaults", "SB3 PPO defaults"]
+    assert sweep.learners(offline, ["dqn", "ppo"]) == ["experiment"]
+    rows = sweep.sweep([str(short)], 1, tmp_path / "out", quiet=True, sb3=["dqn"])
+    assert [r["learner"] for r in rows] == ["experiment", "SB3 DQN defaults"]
+    assert len(rows[1]["checks"]) == 2 and (tmp_path / "out" / "spring_arm_short_sb3-dqn_seed0.json").is_file()
+    summaries = sweep.table(rows)
+    assert set(summaries) == {str(short), f"{short} · SB3 DQN defaults"}
+    assert "| spring_arm_short · SB3 DQN defaults | online, evaluated every 2 episodes (of 4 episodes) |" in \
+        sweep.format_table(summaries)
+    monkeypatch.setattr(sweep, "run_one", lambda *args: pytest.fail("ran again"))
+    assert sweep.sweep([str(short)], 1, tmp_path / "out", quiet=True, sb3=["dqn"]) == rows

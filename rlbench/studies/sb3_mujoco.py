@@ -1,15 +1,17 @@
-"""Stable-Baselines3 on the DC-motor pendulum swing-up with the ER experiment's own criterion,
-for the time-to-learn table (`rlbench.studies.time_to_learn`).
+"""Stable-Baselines3 on an experiment's own task, judged by the experiment's own criterion, for
+the time-to-learn tables (`rlbench.studies.time_to_learn`, `rlbench.studies.experiments_sweep`).
 
-SB3 trains on `rlbench/dcsc_pendulum-swingup-v0` (`rlbench.gym`): SAC and PPO on the continuous
-voltage (Box [-3, 3] V), DQN on the experiment's 5 log-spaced actions ({-3, -0.72, 0, 0.72, 3} V, the
-same `controllers.actions.ActionSet` the ER learner uses) through `DiscreteActions`. After every
+SB3 trains on the experiment's task through `rlbench.gym` (`env_id(domain, task)` with the
+experiment's task kwargs): SAC and PPO on the continuous action (the task's Box: volts for the
+DC motors, N m for the spring arm), DQN on the experiment's own discrete actions (its
+controller's `actions`, the same `controllers.actions.ActionSet` its learner uses, e.g. the DC
+swing-up's {-3, -0.72, 0, 0.72, 3} V) through `DiscreteActions`. After every `check_every`-th
 finished training episode the model's deterministic policy is judged exactly as
-`experiment_time_to_learn` judges the ER learner: `rlbench.experiment.evaluate` (greedy
-episodes through `rlbench.episode.run_episode` on `make_env(config, seed_for(seed, EVAL_ENV, k),
-evaluation=True)`, the criterion's hold steps), k counting the checks. Wall seconds are those of
-`model.learn` (acting, stepping, SB3's updates) less the checks. A run that does not meet the
-criterion within its step budget is censored (None).
+`experiment_time_to_learn` judges the experiment's learner: `rlbench.experiment.evaluate`
+(greedy episodes through `rlbench.episode.run_episode` on `make_env(config, seed_for(seed,
+EVAL_ENV, k), evaluation=True)`, the criterion's hold steps), k counting the checks. Wall
+seconds are those of `model.learn` (acting, stepping, SB3's updates) less the checks. A run
+that does not meet the criterion within its budget is censored (None).
 """
 from __future__ import annotations
 
@@ -21,29 +23,26 @@ import numpy as np
 from gymnasium import spaces
 
 from controllers.actions import ActionGridConfig, ActionSet
+from rlbench.studies.sb3_settings import SETTINGS, TASK_GAMMA
 
 EXPERIMENT = "experiments/dcsc_pendulum_swingup_er_q_learning.yaml"
 BUDGET_STEPS = 30_000   # 50 training episodes of 600 steps (3 s at Ts 5 ms); the ER experiment has 40
 
-SETTINGS: dict[str, tuple[str, dict[str, Any]]] = {
-    # SB3's defaults, gamma 0.99 included: the criterion is an undiscounted return over the
-    # episode, not defined at the task's discount, so the defaults stay untouched.
-    "SB3 SAC defaults (continuous V)": ("SAC", {}),
-    # rl-baselines3-zoo's Pendulum-v1 rate, and the task's (and the ER learner's) gamma 0.98.
-    "SB3 SAC tuned (continuous V)": ("SAC", {"learning_rate": 1e-3, "gamma": 0.98}),
-    "SB3 DQN defaults (5 actions)": ("DQN", {}),
-    # About the ER learner's update rate (one update per step) with target updates every
-    # 1000 steps instead of 10 000 (17 episodes), a faster rate, the task's gamma.
-    "SB3 DQN tuned (5 actions)": ("DQN", {"learning_rate": 1e-3, "gamma": 0.98, "train_freq": 1,
-                                          "batch_size": 64, "target_update_interval": 1000,
-                                          "learning_starts": 1000}),
-    "SB3 PPO defaults (continuous V)": ("PPO", {}),
-    # rl-baselines3-zoo's Pendulum-v1 PPO (its 4 envs x 1024 steps as one env's 1024-step
-    # rollouts, no VecNormalize), with the task's gamma 0.98 in place of the zoo's 0.9 (Ts 50 ms).
-    "SB3 PPO tuned (continuous V)": ("PPO", {"n_steps": 1024, "gae_lambda": 0.95, "gamma": 0.98, "n_epochs": 10,
-                                             "learning_rate": 1e-3, "use_sde": True, "sde_sample_freq": 4}),
-}
 
+def applies(setting: str, config) -> bool:
+    """Whether `setting` can train on experiment `config`'s task: DQN where the actions are
+    discrete (a Discrete action space, or the controller's own `actions` over a continuous one),
+    SAC and PPO on a continuous (Box) action space; the observation must be a vector (Box)."""
+    from rlbench.experiment import make_env
+    from rlbench import gym as rlbench_gym
+    from rlbench.problem import describe
+    problem = describe(make_env(config, 0))
+    if not isinstance(rlbench_gym.space_of(problem.observation_spec), spaces.Box):
+        return False
+    continuous = isinstance(rlbench_gym.space_of(problem.action_spec), spaces.Box)
+    if SETTINGS[setting][0] == "DQN":
+        return not continuous or "actions" in config.controller.params
+    return continuous
 
 class DiscreteActions(gymnasium.ActionWrapper):
     """A continuous-action env seen through `actions`: `Discrete(len(actions))`, index j -> the
@@ -84,21 +83,26 @@ class GreedyActor:
 
 
 def experiment_actions(config) -> ActionSet:
-    """The ER experiment's discrete actions over the task's action spec."""
+    """The experiment's discrete actions (its controller's `actions`) over the task's action spec."""
     from rlbench.experiment import make_env
     from rlbench.problem import describe
     spec = describe(make_env(config, 0)).action_spec
     return ActionSet.for_spec(spec, ActionGridConfig(**config.controller.params["actions"]))
 
 
-def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path: str = EXPERIMENT,
-                overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
-                extra: dict[str, Any] | None = None, check_every: int = 1) -> tuple[int, float] | None:
+def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET_STEPS, path: str = EXPERIMENT,
+                      overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
+                      extra: dict[str, Any] | None = None, check_every: int = 1,
+                      budget_episodes: int | None = None) -> tuple[int, float] | None:
     """(env steps, training wall s) until SB3 with `SETTINGS[setting]` (seeded `seed`: torch, the
-    training env's reset) meets experiment `path`'s success criterion, or None within
-    `budget_steps`. `overrides`: config overrides (e.g. "success.threshold=-1e9"). `metrics`:
-    each check's criterion metric is appended to it (how close a censored run came). `extra`:
-    SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test).
+    training env's reset) meets experiment `path`'s success criterion, or None within the budget.
+
+    Budget: `budget_steps` env steps, or with `budget_episodes` that many training episodes
+    (judged after the last one too, as the runner does), `model.learn` then told `budget_steps`
+    (None: episodes x the task's step limit, the most they can take; DQN's exploration schedule
+    is a fraction of it). `overrides`: config overrides (e.g. "success.threshold=-1e9").
+    `metrics`: each check's criterion metric is appended to it (how close a censored run came).
+    `extra`: SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test).
     `check_every`: judge after every k-th finished episode (an experiment's own eval_every, where
     judging every episode would cost more than the training)."""
     import torch
@@ -112,18 +116,23 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
 
     torch.set_num_threads(1)
     config = config_lib.load(path, [f"seed={seed}", *overrides])
+    if not applies(setting, config):
+        raise ValueError(f"{setting} does not apply to {path}'s actions (see `applies`)")
     algorithm, kwargs = SETTINGS[setting]
     env = gymnasium.make(rlbench_gym.env_id(config.task.domain, config.task.name), task_kwargs=config.task.kwargs)
     actions = None
-    if algorithm == "DQN":
+    if algorithm == "DQN" and isinstance(env.action_space, spaces.Box):
         actions = experiment_actions(config)
         env = DiscreteActions(env, actions)
     dm_env = env.unwrapped.dm_env
     hold_steps, criterion, discount = hold_steps_of(config, dm_env), config.success, describe(dm_env).discount
+    kwargs = {key: discount if value == TASK_GAMMA else value for key, value in kwargs.items()}
+    if budget_steps is None:
+        budget_steps = int(budget_episodes * dm_env._step_limit)
 
     class Check(BaseCallback):
-        """After every `check_every`-th finished episode: `evaluate` the greedy policy; stop once it
-        meets the criterion."""
+        """After every `check_every`-th finished episode (and the budget's last): `evaluate` the
+        greedy policy; stop once it meets the criterion or the budget is spent."""
 
         def __init__(self):
             super().__init__()
@@ -135,7 +144,8 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
             if not self.locals["dones"][0]:
                 return True
             self.episodes += 1
-            if self.episodes % check_every:
+            last = budget_episodes is not None and self.episodes >= budget_episodes
+            if self.episodes % check_every and not last:
                 return True
             start = time.perf_counter()
             figures, _ = evaluate(config, GreedyActor(self.model, actions), config.evaluation.episodes,
@@ -146,7 +156,7 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
                 metrics.append(figures[criterion.metric])
             if figures[criterion.metric] >= criterion.threshold:
                 self.reached = self.num_timesteps
-            return self.reached is None
+            return self.reached is None and not last
 
     model = getattr(stable_baselines3, algorithm)("MlpPolicy", env, seed=seed, device="cpu",
                                                   **{**kwargs, **(extra or {})})
@@ -159,5 +169,6 @@ def sb3_swingup(setting: str, seed: int, budget_steps: int = BUDGET_STEPS, path:
 
 
 def sb3_swingup_rows(seeds: int, budget_steps: int = BUDGET_STEPS) -> dict[str, list[tuple[int, float] | None]]:
-    """{setting: [result of seed 0, 1, ...]} for every setting of `SETTINGS`."""
-    return {setting: [sb3_swingup(setting, seed, budget_steps) for seed in range(seeds)] for setting in SETTINGS}
+    """{setting: [result of seed 0, 1, ...]} for every setting of `SETTINGS` on the DC swing-up
+    (`EXPERIMENT`), checked after every episode."""
+    return {setting: [sb3_time_to_learn(setting, seed, budget_steps) for seed in range(seeds)] for setting in SETTINGS}
