@@ -194,7 +194,8 @@ def test_experiments_sweep_times_sb3_next_to_the_experiment_and_resumes(tmp_path
     assert sweep.learners(offline, ["dqn", "ppo"]) == ["experiment"]
     rows = sweep.sweep([str(short)], 1, tmp_path / "out", quiet=True, sb3=["dqn"])
     assert [r["learner"] for r in rows] == ["experiment", "SB3 DQN defaults"]
-    assert len(rows[1]["checks"]) == 2 and (tmp_path / "out" / "spring_arm_short_sb3-dqn_seed0.json").is_file()
+    assert len(rows[1]["checks"]) == 2 and rows[1]["check_steps"] == [2 * 60, 4 * 60]
+    assert (tmp_path / "out" / "spring_arm_short_sb3-dqn_seed0.json").is_file()
     summaries = sweep.table(rows)
     assert set(summaries) == {str(short), f"{short} · SB3 DQN defaults"}
     assert "| spring_arm_short · SB3 DQN defaults | online, evaluated every 2 episodes (of 4 episodes) |" in \

@@ -19,7 +19,7 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
   continuous ones) is left out.
 
 A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
-kept in the result's "error". An SB3 result keeps every check's criterion metric ("checks").
+kept in the result's "error". An SB3 result keeps every check's criterion metric ("checks") and env steps ("check_steps").
 Each (experiment, learner, seed) result is one JSON file in `results_dir`,
 written as soon as it finishes; a later call with the same directory reuses those files, so an interrupted sweep
 loses only the runs that were in flight. Each run sets torch to one thread.
@@ -65,14 +65,14 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
     torch.set_num_threads(1)
     config = config_lib.load(path)
     wall, cpu = time.perf_counter(), time.process_time()
-    error, checks = None, []
+    error, checks, check_steps = None, [], []
     online = config.training.episodes > 0
     mode = f"online, evaluated every {config.training.eval_every} episodes" if online else \
         "offline or fixed (model transitions)"
     try:
         if learner != EXPERIMENT:
             from rlbench.studies import sb3_mujoco
-            result = sb3_mujoco.sb3_time_to_learn(learner, seed, None, path, metrics=checks,
+            result = sb3_mujoco.sb3_time_to_learn(learner, seed, None, path, metrics=checks, steps=check_steps,
                                                   check_every=config.training.eval_every,
                                                   budget_episodes=config.training.episodes)
         elif online:
@@ -87,7 +87,7 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
            "criterion": f"{config.success.metric} >= {config.success.threshold}",
            "budget_episodes": config.training.episodes, "total_wall_s": time.perf_counter() - wall,
            "cpu_s": time.process_time() - cpu, **({"error": error} if error else {}),
-           **({"checks": checks} if learner != EXPERIMENT else {})}
+           **({"checks": checks, "check_steps": check_steps} if learner != EXPERIMENT else {})}
     target = result_path(results_dir, path, seed, learner)
     temporary = target.with_suffix(".tmp")
     temporary.write_text(json.dumps(row, indent=1))

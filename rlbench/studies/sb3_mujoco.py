@@ -59,7 +59,7 @@ class DiscreteActions(gymnasium.ActionWrapper):
 
 class GreedyActor:
     """An SB3 model's deterministic policy as an rlbench controller (`begin_episode`, `act`,
-    `end_episode`) for `evaluate`; `actions` maps DQN's indices to volts. It holds no state of
+    `end_episode`) for `evaluate`; `actions` maps DQN's indices to the task's actions. It holds no state of
     its own, so `evaluate`'s deepcopy returns it unchanged (not a copy of the model and its
     replay buffer)."""
 
@@ -93,7 +93,7 @@ def experiment_actions(config) -> ActionSet:
 def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET_STEPS, path: str = EXPERIMENT,
                       overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
                       extra: dict[str, Any] | None = None, check_every: int = 1,
-                      budget_episodes: int | None = None) -> tuple[int, float] | None:
+                      budget_episodes: int | None = None, steps: list[int] | None = None) -> tuple[int, float] | None:
     """(env steps, training wall s) until SB3 with `SETTINGS[setting]` (seeded `seed`: torch, the
     training env's reset) meets experiment `path`'s success criterion, or None within the budget.
 
@@ -101,7 +101,9 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
     (judged after the last one too, as the runner does), `model.learn` then told `budget_steps`
     (None: episodes x the task's step limit, the most they can take; DQN's exploration schedule
     is a fraction of it). `overrides`: config overrides (e.g. "success.threshold=-1e9").
-    `metrics`: each check's criterion metric is appended to it (how close a censored run came).
+    `metrics`: each check's criterion metric is appended to it (how close a censored run came);
+    `steps`: each check's env steps so far (an episode budget's steps depend on how long the
+    episodes last).
     `extra`: SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test).
     `check_every`: judge after every k-th finished episode (an experiment's own eval_every, where
     judging every episode would cost more than the training)."""
@@ -154,6 +156,8 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
             self.check_s += time.perf_counter() - start
             if metrics is not None:
                 metrics.append(figures[criterion.metric])
+            if steps is not None:
+                steps.append(self.num_timesteps)
             if figures[criterion.metric] >= criterion.threshold:
                 self.reached = self.num_timesteps
             return self.reached is None and not last
