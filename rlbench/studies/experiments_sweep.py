@@ -10,7 +10,6 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
   evaluated once after `prepare`: the model transitions its prepare drew (0 for a controller
   that does not learn from data: LQR, the gait, the planners on an MDP's tables) and the whole
   run's wall s.
-
 - Stable-Baselines3 next to an online experiment (`sb3`: settings of
   `rlbench.studies.sb3_settings.SETTINGS` by their short names, e.g. "ppo", "dqn-tuned"):
   `sb3_mujoco.sb3_time_to_learn` on the experiment's task, with its criterion, its training
@@ -19,10 +18,11 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
   continuous ones) is left out.
 
 A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
-kept in the result's "error". An SB3 result keeps every check's criterion metric ("checks") and env steps ("check_steps").
-Each (experiment, learner, seed) result is one JSON file in `results_dir`,
-written as soon as it finishes; a later call with the same directory reuses those files, so an interrupted sweep
-loses only the runs that were in flight. Each run sets torch to one thread.
+kept in the result's "error". An SB3 result keeps every check's criterion metric ("checks")
+and env steps ("check_steps"). Each (experiment, learner, seed) result is one JSON file in
+`results_dir`, written as soon as it finishes; a later call with the same directory reuses
+those files, so an interrupted sweep loses only the runs that were in flight. Each run sets
+torch to one thread.
 
     python -m rlbench.studies.experiments_sweep experiments/spring_arm_move_er_q_learning.yaml --sb3 ppo dqn
 """
