@@ -202,3 +202,16 @@ def test_experiments_sweep_times_sb3_next_to_the_experiment_and_resumes(tmp_path
         sweep.format_table(summaries)
     monkeypatch.setattr(sweep, "run_one", lambda *args: pytest.fail("ran again"))
     assert sweep.sweep([str(short)], 1, tmp_path / "out", quiet=True, sb3=["dqn"]) == rows
+
+
+def test_the_sb3_option_names_settings_and_a_bare_one_means_the_defaults(capsys):
+    from rlbench.cli import _parser, main
+    from rlbench.studies import sb3_settings
+    parse = lambda *argv: sb3_settings.chosen(_parser().parse_args(["bench", *argv]).sb3)
+    assert parse() == ()
+    assert parse("--sb3") == ("dqn", "ppo") == sb3_settings.DEFAULTS
+    assert parse("--sb3", "sac", "ppo-tuned") == ("sac", "ppo-tuned")
+    assert [sb3_settings.SETTINGS[sb3_settings.SLUGS[name]][0] for name in sb3_settings.DEFAULTS] == ["DQN", "PPO"]
+    with pytest.raises(SystemExit) as exit_:
+        main(["bench", "--experiments", "all", "--sb3", "td3"])
+    assert exit_.value.code == 2 and "invalid choice: 'td3'" in capsys.readouterr().err
