@@ -70,10 +70,8 @@ def _parser() -> argparse.ArgumentParser:
                        help="time to learn of these experiments to their own success criteria over --seeds "
                             "seeds ('all': every YAML in experiments/; slow ones take minutes to an hour a seed)")
     bench.add_argument("--jobs", type=int, default=1, help="processes for --experiments (default 1)")
-    bench.add_argument("--sb3", nargs="*", metavar="SETTING", choices=sorted(sb3_settings.SLUGS),
-                       help="with --experiments: also Stable-Baselines3 next to each online experiment, on its task, "
-                            f"criterion and budget (settings: {', '.join(sorted(sb3_settings.SLUGS))}; bare: "
-                            f"{' '.join(sb3_settings.DEFAULTS)}; extra `bench`)")
+    sb3_settings.add_option(bench, "with --experiments: also Stable-Baselines3 next to each online experiment, "
+                                   "on its task, criterion and budget")
     bench.add_argument("--results", type=Path, default=Path("runs/time_to_learn"),
                        help="where --experiments keeps each seed's result; a rerun reuses them (default: "
                             "runs/time_to_learn)")

@@ -184,10 +184,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--results", type=Path, default=Path("runs/time_to_learn"),
                         help="each run's result file; a rerun reuses them (default: runs/time_to_learn)")
-    parser.add_argument("--sb3", nargs="*", metavar="SETTING", choices=sorted(sb3_settings.SLUGS),
-                        help=f"also Stable-Baselines3 with these settings next to each online experiment "
-                             f"(of {', '.join(sorted(sb3_settings.SLUGS))}; bare: {' '.join(sb3_settings.DEFAULTS)}; "
-                             f"extra `bench`)")
+    sb3_settings.add_option(parser, "also Stable-Baselines3 next to each online experiment")
     args = parser.parse_args(argv)
     paths = all_experiments() if args.experiments == ["all"] else args.experiments
     print(format_table(table(sweep(paths, args.seeds, args.results, args.jobs, sb3=sb3_settings.chosen(args.sb3)))))

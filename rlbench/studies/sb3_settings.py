@@ -44,3 +44,10 @@ def chosen(argument: list[str] | None) -> tuple[str, ...]:
     if argument is None:
         return ()
     return tuple(argument) or DEFAULTS
+
+
+def add_option(parser, purpose: str) -> None:
+    """The `--sb3 [SETTING ...]` option on `parser` (read it with `chosen`); `purpose` starts its help."""
+    parser.add_argument("--sb3", nargs="*", metavar="SETTING", choices=sorted(SLUGS),
+                        help=f"{purpose} (settings: {', '.join(sorted(SLUGS))}; bare: {' '.join(DEFAULTS)}; "
+                             f"extra `bench`)")
