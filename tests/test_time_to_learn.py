@@ -179,6 +179,26 @@ def test_sb3_with_an_episode_budget_is_judged_at_its_period_and_after_its_last_e
     assert steps == 2 * 60 and wall > 0
 
 
+def test_a_model_that_meets_the_criterion_is_saved_and_replays_as_it_was_judged(tmp_path):
+    study = sb3_mujoco()
+    for setting in ("SB3 PPO defaults", "SB3 DQN defaults"):   # DQN acts through the experiment's 3 torques
+        saved, returns = tmp_path / f"{setting}.zip", []
+        # judged by mean return, met at the first check (after 2 episodes)
+        assert study.sb3_time_to_learn(setting, 3, None, SPRING_ARM, overrides=("success.metric=mean_return",
+                                       "success.threshold=-1e9"), metrics=returns, check_every=2,
+                                       budget_episodes=4, save_to=saved) is not None
+        figures = study.replay(setting, SPRING_ARM, saved, seed=3)   # the same evaluation seed as that check
+        assert figures["mean_return"] == returns[0]
+    not_met = tmp_path / "not_met.zip"
+    assert study.sb3_time_to_learn("SB3 PPO defaults", 0, None, SPRING_ARM, overrides=("success.threshold=2",),
+                                   check_every=2, budget_episodes=2, save_to=not_met) is None
+    assert not not_met.exists()
+    video = tmp_path / "ppo.mp4"
+    assert study.main(["ppo", SPRING_ARM, str(tmp_path / "SB3 PPO defaults.zip"), "--seed", "3",
+                       "--video", str(video)]) == 0
+    assert video.stat().st_size > 1000
+
+
 def test_experiments_sweep_times_sb3_next_to_the_experiment_and_resumes(tmp_path, monkeypatch):
     sb3_mujoco()
     from rlbench.studies import experiments_sweep as sweep
@@ -196,6 +216,8 @@ def test_experiments_sweep_times_sb3_next_to_the_experiment_and_resumes(tmp_path
     assert [r["learner"] for r in rows] == ["experiment", "SB3 DQN defaults"]
     assert len(rows[1]["checks"]) == 2 and rows[1]["check_steps"] == [2 * 60, 4 * 60]
     assert (tmp_path / "out" / "spring_arm_short_sb3-dqn_seed0.json").is_file()
+    # the model is saved beside its result only when it met the criterion
+    assert (tmp_path / "out" / "spring_arm_short_sb3-dqn_seed0.zip").is_file() == (rows[1]["result"] is not None)
     summaries = sweep.table(rows)
     assert set(summaries) == {str(short), f"{short} · SB3 DQN defaults"}
     assert "| spring_arm_short · SB3 DQN defaults | online, evaluated every 2 episodes (of 4 episodes) |" in \

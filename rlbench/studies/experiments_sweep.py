@@ -19,8 +19,9 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
 
 A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
 kept in the result's "error". An SB3 result keeps every check's criterion metric ("checks")
-and env steps ("check_steps"). Each (experiment, learner, seed) result is one JSON file in
-`results_dir`, written as soon as it finishes; a later call with the same directory reuses
+and env steps ("check_steps"), and the model that met the criterion is saved beside it (same
+name, .zip; `python -m rlbench.studies.sb3_mujoco` judges and films it). Each (experiment,
+learner, seed) result is one JSON file in `results_dir`, written as soon as it finishes; a later call with the same directory reuses
 those files, so an interrupted sweep loses only the runs that were in flight. Each run sets
 torch to one thread.
 
@@ -74,7 +75,8 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
             from rlbench.studies import sb3_mujoco
             result = sb3_mujoco.sb3_time_to_learn(learner, seed, None, path, metrics=checks, steps=check_steps,
                                                   check_every=config.training.eval_every,
-                                                  budget_episodes=config.training.episodes)
+                                                  budget_episodes=config.training.episodes,
+                                                  save_to=result_path(results_dir, path, seed, learner).with_suffix(".zip"))
         elif online:
             result = time_to_learn.experiment_time_to_learn(path, seed, eval_every=config.training.eval_every)
         else:

@@ -11,11 +11,16 @@ finished training episode the model's deterministic policy is judged exactly as
 (greedy episodes through `rlbench.episode.run_episode` on `make_env(config, seed_for(seed,
 EVAL_ENV, k), evaluation=True)`, the criterion's hold steps), k counting the checks. Wall
 seconds are those of `model.learn` (acting, stepping, SB3's updates) less the checks. A run
-that does not meet the criterion within its budget is censored (None).
+that does not meet the criterion within its budget is censored (None). The model that met it
+can be saved (`save_to`); `replay` judges a saved model again and films it:
+
+    python -m rlbench.studies.sb3_mujoco sac experiments/walker_walk_er_q_learning.yaml \
+        DIR/walker_walk_er_q_learning_sb3-sac_seed0.zip --seed 0 --video sac_walker.mp4
 """
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import gymnasium
@@ -23,7 +28,7 @@ import numpy as np
 from gymnasium import spaces
 
 from controllers.actions import ActionGridConfig, ActionSet
-from rlbench.studies.sb3_settings import SETTINGS, TASK_GAMMA
+from rlbench.studies.sb3_settings import SETTINGS, SLUGS, TASK_GAMMA
 
 EXPERIMENT = "experiments/dcsc_pendulum_swingup_er_q_learning.yaml"
 BUDGET_STEPS = 30_000   # 50 training episodes of 600 steps (3 s at Ts 5 ms); the ER experiment has 40
@@ -90,10 +95,22 @@ def experiment_actions(config) -> ActionSet:
     return ActionSet.for_spec(spec, ActionGridConfig(**config.controller.params["actions"]))
 
 
+def training_env(algorithm: str, config) -> tuple[gymnasium.Env, ActionSet | None]:
+    """The gymnasium env `algorithm` trains on for experiment `config` (its task and task kwargs),
+    and the experiment's discrete actions when DQN sees a continuous task through them (else None)."""
+    from rlbench import gym as rlbench_gym
+    env = gymnasium.make(rlbench_gym.env_id(config.task.domain, config.task.name), task_kwargs=config.task.kwargs)
+    if algorithm == "DQN" and isinstance(env.action_space, spaces.Box):
+        actions = experiment_actions(config)
+        return DiscreteActions(env, actions), actions
+    return env, None
+
+
 def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET_STEPS, path: str = EXPERIMENT,
                       overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
                       extra: dict[str, Any] | None = None, check_every: int = 1,
-                      budget_episodes: int | None = None, steps: list[int] | None = None) -> tuple[int, float] | None:
+                      budget_episodes: int | None = None, steps: list[int] | None = None,
+                      save_to: str | Path | None = None) -> tuple[int, float] | None:
     """(env steps, training wall s) until SB3 with `SETTINGS[setting]` (seeded `seed`: torch, the
     training env's reset) meets experiment `path`'s success criterion, or None within the budget.
 
@@ -106,13 +123,15 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
     episodes last).
     `extra`: SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test).
     `check_every`: judge after every k-th finished episode (an experiment's own eval_every, where
-    judging every episode would cost more than the training)."""
+    judging every episode would cost more than the training).
+    `save_to`: where the model that met the criterion is saved (`model.save`, a .zip that
+    `stable_baselines3.<algorithm>.load` reads; `sb3_actor` makes it a controller again),
+    nothing saved when it is not met."""
     import torch
     import stable_baselines3
     from stable_baselines3.common.callbacks import BaseCallback
 
     from rlbench import config as config_lib
-    from rlbench import gym as rlbench_gym
     from rlbench.experiment import EVAL_ENV, evaluate, hold_steps_of, seed_for
     from rlbench.problem import describe
 
@@ -121,11 +140,7 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
     if not applies(setting, config):
         raise ValueError(f"{setting} does not apply to {path}'s actions (see `applies`)")
     algorithm, kwargs = SETTINGS[setting]
-    env = gymnasium.make(rlbench_gym.env_id(config.task.domain, config.task.name), task_kwargs=config.task.kwargs)
-    actions = None
-    if algorithm == "DQN" and isinstance(env.action_space, spaces.Box):
-        actions = experiment_actions(config)
-        env = DiscreteActions(env, actions)
+    env, actions = training_env(algorithm, config)
     dm_env = env.unwrapped.dm_env
     hold_steps, criterion, discount = hold_steps_of(config, dm_env), config.success, describe(dm_env).discount
     kwargs = {key: discount if value == TASK_GAMMA else value for key, value in kwargs.items()}
@@ -160,6 +175,8 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
                 steps.append(self.num_timesteps)
             if figures[criterion.metric] >= criterion.threshold:
                 self.reached = self.num_timesteps
+                if save_to is not None:
+                    self.model.save(save_to)
             return self.reached is None and not last
 
     model = getattr(stable_baselines3, algorithm)("MlpPolicy", env, seed=seed, device="cpu",
@@ -172,7 +189,61 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
     return None if check.reached is None else (check.reached, wall)
 
 
+def sb3_actor(setting: str, path: str, model_file: str | Path) -> GreedyActor:
+    """The greedy policy of the `setting` model that `sb3_time_to_learn` saved (`save_to`) on
+    experiment `path`, as an rlbench controller (DQN's indices mapped to the experiment's actions)."""
+    import stable_baselines3
+
+    from rlbench import config as config_lib
+    algorithm = SETTINGS[setting][0]
+    env, actions = training_env(algorithm, config_lib.load(path))
+    env.close()
+    return GreedyActor(getattr(stable_baselines3, algorithm).load(model_file, device="cpu"), actions)
+
+
+def replay(setting: str, path: str, model_file: str | Path, seed: int = 0,
+           video: str | Path | None = None) -> dict[str, float]:
+    """Judge a saved model (`sb3_actor`) as the experiment judges its learner (`evaluate`: the
+    YAML's evaluation episodes, criterion hold steps, `seed`'s first evaluation seed) and return
+    the evaluation's figures; `video`: also render the YAML's video episodes of it there (mp4)."""
+    from rlbench import artifacts
+    from rlbench import config as config_lib
+    from rlbench.experiment import EVAL_ENV, evaluate, hold_steps_of, make_env, seed_for
+    from rlbench.problem import describe
+
+    config = config_lib.load(path, [f"seed={seed}"])
+    actor = sb3_actor(setting, path, model_file)
+    env = make_env(config, seed_for(seed, EVAL_ENV, 0), evaluation=True)
+    problem, hold_steps = describe(env), hold_steps_of(config, env)
+    figures, _ = evaluate(config, actor, config.evaluation.episodes, seed_for(seed, EVAL_ENV, 0), hold_steps,
+                          problem.discount)
+    if video is not None:
+        artifacts.render_video(Path(video), actor, env, problem, config.video, hold_steps)
+    return figures
+
+
 def sb3_swingup_rows(seeds: int, budget_steps: int = BUDGET_STEPS) -> dict[str, list[tuple[int, float] | None]]:
     """{setting: [result of seed 0, 1, ...]} for every setting of `SETTINGS` on the DC swing-up
     (`EXPERIMENT`), checked after every episode."""
     return {setting: [sb3_time_to_learn(setting, seed, budget_steps) for seed in range(seeds)] for setting in SETTINGS}
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import json
+    parser = argparse.ArgumentParser(prog="python -m rlbench.studies.sb3_mujoco",
+                                     description="Judge (and film) an SB3 model that met an experiment's criterion: "
+                                                 "the .zip the time-to-learn sweep saves next to its result file.")
+    parser.add_argument("setting", choices=sorted(SLUGS), metavar="SETTING",
+                        help=f"the model's setting, by its short name as in --sb3 ({', '.join(sorted(SLUGS))})")
+    parser.add_argument("experiment", metavar="YAML", help="the experiment it was trained on")
+    parser.add_argument("model", metavar="MODEL.zip", help="the saved model")
+    parser.add_argument("--seed", type=int, default=0, help="the run's seed: its first evaluation seed (default 0)")
+    parser.add_argument("--video", metavar="OUT.mp4", help="also render the YAML's video episodes of it")
+    args = parser.parse_args(argv)
+    print(json.dumps(replay(SLUGS[args.setting], args.experiment, args.model, args.seed, args.video), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
