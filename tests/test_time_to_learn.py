@@ -94,6 +94,9 @@ def test_experiments_sweep_runs_each_seed_once_and_resumes_from_its_files(tmp_pa
     assert [(r["path"], r["seed"]) for r in rows] == [(p, s) for p in paths for s in (0, 1)]
     online, offline = rows[0], rows[2]
     assert online["mode"] == "online, evaluated every 50 episodes" and online["result"] is not None
+    # its checks up to the first that met the criterion, the last one at the result's env steps
+    assert online["checks"][-1] >= 1.0 > max(online["checks"][:-1], default=0.0)
+    assert online["check_steps"][-1] == online["result"][0] and "checks" not in offline
     assert offline["mode"].startswith("offline") and offline["result"][0] == 0  # a planner: no env steps
     # the online result is the one-env time to learn at the experiment's evaluation period
     assert tuple(online["result"])[0] == time_to_learn.experiment_time_to_learn(paths[0], 0, eval_every=50)[0]

@@ -18,12 +18,12 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
   continuous ones) is left out.
 
 A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
-kept in the result's "error". An SB3 result keeps every check's criterion metric ("checks")
-and env steps ("check_steps"), and the model that met the criterion is saved beside it (same
-name, .zip; `python -m rlbench.studies.sb3_mujoco` judges and films it). Each (experiment,
-learner, seed) result is one JSON file in `results_dir`, written as soon as it finishes; a later call with the same directory reuses
-those files, so an interrupted sweep loses only the runs that were in flight. Each run sets
-torch to one thread.
+kept in the result's "error". An online result keeps every check's criterion metric ("checks")
+and env steps ("check_steps"); for SB3 the model that met the criterion is saved beside it
+(same name, .zip; `python -m rlbench.studies.sb3_mujoco` judges and films it). Each
+(experiment, learner, seed) result is one JSON file in `results_dir`, written as soon as it
+finishes; a later call with the same directory reuses those files, so an interrupted sweep
+loses only the runs that were in flight. Each run sets torch to one thread.
 
     python -m rlbench.studies.experiments_sweep experiments/spring_arm_move_er_q_learning.yaml --sb3 ppo dqn
 """
@@ -78,7 +78,8 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
                                                   budget_episodes=config.training.episodes,
                                                   save_to=result_path(results_dir, path, seed, learner).with_suffix(".zip"))
         elif online:
-            result = time_to_learn.experiment_time_to_learn(path, seed, eval_every=config.training.eval_every)
+            result = time_to_learn.experiment_time_to_learn(path, seed, eval_every=config.training.eval_every,
+                                                            metrics=checks, steps_at=check_steps)
         else:
             runs = results_dir / "runs" / f"{Path(path).stem}_seed{seed}"
             shutil.rmtree(runs, ignore_errors=True)  # what an interrupted call left: its result was never saved
@@ -89,7 +90,7 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
            "criterion": f"{config.success.metric} >= {config.success.threshold}",
            "budget_episodes": config.training.episodes, "total_wall_s": time.perf_counter() - wall,
            "cpu_s": time.process_time() - cpu, **({"error": error} if error else {}),
-           **({"checks": checks, "check_steps": check_steps} if learner != EXPERIMENT else {})}
+           **({"checks": checks, "check_steps": check_steps} if online else {})}
     target = result_path(results_dir, path, seed, learner)
     temporary = target.with_suffix(".tmp")
     temporary.write_text(json.dumps(row, indent=1))

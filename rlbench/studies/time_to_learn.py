@@ -213,7 +213,8 @@ def summary(results: list[tuple[int, float] | None]) -> dict[str, Any]:
 
 
 def experiment_time_to_learn(path: str, seed: int, copies: int | None = None, eval_every: int = 1,
-                             overrides: tuple[str, ...] = ()) -> tuple[int, float] | None:
+                             overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
+                             steps_at: list[int] | None = None) -> tuple[int, float] | None:
     """(env steps over all copies, training wall s) until experiment `path` with `seed` meets
     its success criterion at an evaluation, or None within its training episodes.
 
@@ -223,7 +224,9 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None, ev
     `act_batch`/`update_batch`, evaluated each time N more episodes have finished. The
     environment, controller and evaluation seeds are the runner's, so copies None reproduces
     `runner_experiment`'s steps. Wall s count the controller's `prepare`, acting, stepping and
-    learning, not the evaluations. `overrides`: config overrides after the seed."""
+    learning, not the evaluations. `overrides`: config overrides after the seed. `metrics`,
+    `steps_at`: each evaluation's criterion metric and env steps so far are appended to them
+    (how close a censored run came, and what it spent)."""
     from rlbench import config as config_lib
     from rlbench.experiment import CONTROLLER, EVAL_ENV, TRAIN_ENV, evaluate, hold_steps_of, make_env, seed_for
     from rlbench.episode import run_episode as run_runner_episode
@@ -263,6 +266,10 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None, ev
         figures, _ = evaluate(config, learner, config.evaluation.episodes, seed_for(seed, EVAL_ENV, evaluations),
                               hold_steps, problem.discount)
         evaluations += 1
+        if metrics is not None:
+            metrics.append(figures[criterion.metric])
+        if steps_at is not None:
+            steps_at.append(steps)
         if figures[criterion.metric] >= criterion.threshold:
             return steps, wall
     return None
