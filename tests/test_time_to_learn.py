@@ -190,8 +190,9 @@ def test_a_model_that_meets_the_criterion_is_saved_and_replays_as_it_was_judged(
         assert study.sb3_time_to_learn(setting, 3, None, SPRING_ARM, overrides=("success.metric=mean_return",
                                        "success.threshold=-1e9"), metrics=returns, check_every=2,
                                        budget_episodes=4, save_to=saved) is not None
-        figures = study.replay(setting, SPRING_ARM, saved, seed=3)   # the same evaluation seed as that check
-        assert figures["mean_return"] == returns[0]
+        replayed = study.replay(setting, SPRING_ARM, saved, seed=3)   # the same evaluation seed as that check
+        assert replayed["evaluation"]["mean_return"] == returns[0]
+        assert np.mean([e["return"] for e in replayed["episodes"]]) == pytest.approx(returns[0])
     not_met = tmp_path / "not_met.zip"
     assert study.sb3_time_to_learn("SB3 PPO defaults", 0, None, SPRING_ARM, overrides=("success.threshold=2",),
                                    check_every=2, budget_episodes=2, save_to=not_met) is None

@@ -202,10 +202,12 @@ def sb3_actor(setting: str, path: str, model_file: str | Path) -> GreedyActor:
 
 
 def replay(setting: str, path: str, model_file: str | Path, seed: int = 0,
-           video: str | Path | None = None) -> dict[str, float]:
+           video: str | Path | None = None) -> dict[str, Any]:
     """Judge a saved model (`sb3_actor`) as the experiment judges its learner (`evaluate`: the
-    YAML's evaluation episodes, criterion hold steps, `seed`'s first evaluation seed) and return
-    the evaluation's figures; `video`: also render the YAML's video episodes of it there (mp4)."""
+    YAML's evaluation episodes, criterion hold steps, `seed`'s first evaluation seed). Returns
+    {"evaluation": its figures, "episodes": each episode's length, return, success and figures
+    (the task's own, e.g. the walker's distance, mean speed and footsteps)}; `video`: also
+    render the YAML's video episodes of it there (mp4)."""
     from rlbench import artifacts
     from rlbench import config as config_lib
     from rlbench.experiment import EVAL_ENV, evaluate, hold_steps_of, make_env, seed_for
@@ -215,11 +217,12 @@ def replay(setting: str, path: str, model_file: str | Path, seed: int = 0,
     actor = sb3_actor(setting, path, model_file)
     env = make_env(config, seed_for(seed, EVAL_ENV, 0), evaluation=True)
     problem, hold_steps = describe(env), hold_steps_of(config, env)
-    figures, _ = evaluate(config, actor, config.evaluation.episodes, seed_for(seed, EVAL_ENV, 0), hold_steps,
-                          problem.discount)
+    figures, episodes = evaluate(config, actor, config.evaluation.episodes, seed_for(seed, EVAL_ENV, 0), hold_steps,
+                                 problem.discount)
     if video is not None:
         artifacts.render_video(Path(video), actor, env, problem, config.video, hold_steps)
-    return figures
+    return {"evaluation": figures, "episodes": [{"length": e.length, "return": e.episode_return,
+                                                 "success": e.success, **e.figures} for e in episodes]}
 
 
 def sb3_swingup_rows(seeds: int, budget_steps: int = BUDGET_STEPS) -> dict[str, list[tuple[int, float] | None]]:
