@@ -249,3 +249,54 @@ def test_extras_report_speed_distance_contacts_and_torques():
         assert observation[f"{joint}_torque"] == pytest.approx(expected, rel=1e-12)
     figures = task.episode_figures(physics)
     assert figures["duration"] == pytest.approx(5 * TS) and figures["fell"] == 0.0
+
+
+@pytest.mark.parametrize("observation,actuation", [("symmetric", "all"), ("symmetric", "learned"), ("joints", "all")])
+def test_the_inline_step_path_equals_dm_controls_physics_and_the_named_reads(observation, actuation):
+    """The walker steps through `common.InlineCheckedPhysics` and per-stance lookup tables. Over
+    random trials (falls and resets included) it must leave mjData, the observations and the
+    rewards exactly as dm_control's own Physics.step/forward/set_control do, and every
+    role-named observation must be the named joint that `physical_joint` gives for the stance."""
+    import types
+
+    from dm_control import mujoco as dm_mujoco
+
+    envs = [make(observation=observation, actuation=actuation, initial_noise=0.05, random=3) for _ in range(2)]
+    for method in ("step", "forward", "set_control"):
+        setattr(envs[1].physics, method, types.MethodType(getattr(dm_mujoco.Physics, method), envs[1].physics))
+    rng = np.random.default_rng(0)
+    n_act = envs[0].action_spec().shape[0]
+    timesteps = [env.reset() for env in envs]
+    stances, resets = set(), 0
+    for _ in range(400):
+        action = rng.uniform(-12.0, 12.0, n_act)   # beyond the 10.7 V limit: the clip is exercised
+        if timesteps[0].last():
+            timesteps, resets = [env.reset() for env in envs], resets + 1
+        else:
+            timesteps = [env.step(action) for env in envs]
+        ours, theirs = timesteps
+        assert ours.reward == theirs.reward and ours.step_type == theirs.step_type
+        assert flatten(ours.observation).tobytes() == flatten(theirs.observation).tobytes()
+        data = [env.physics.data.ptr for env in envs]
+        for field in ("qpos", "qvel", "qacc", "ctrl", "sensordata", "site_xpos", "actuator_force"):
+            assert getattr(data[0], field).tobytes() == getattr(data[1], field).tobytes(), field
+        task, physics = envs[0].task, envs[0].physics
+        stances.add(task.stance_is_left)
+        for joint in walker.OBSERVED_JOINTS[observation]:
+            named = walker.physical_joint(joint, task.stance_is_left)
+            assert ours.observation[f"{joint}_angle"][0] == physics.named.data.qpos[named][0]
+            assert ours.observation[f"{joint}_velocity"][0] == physics.named.data.qvel[named][0]
+    assert stances == {True, False} and resets > 0   # both stances and a reset were exercised
+
+
+def test_all_actuation_maps_role_named_actions_to_the_stance_legs_motors():
+    env = make(observation="symmetric", actuation="all")
+    env.reset()
+    physics, task = env.physics, env.task
+    action = np.array([0.5, 1.0, -2.0, 3.0, -4.0, 5.0, 20.0])   # shoulder, hip/knee/ankle stance/swing
+    for stance_is_left in (True, False):
+        task.stance_is_left = stance_is_left
+        by_joint = dict(zip(walker.MOTOR_JOINTS, task.motor_voltages(action, physics)))
+        expected = {walker.physical_joint(name, stance_is_left): min(value, 10.7)
+                    for name, value in zip(task.action_names(), action)}
+        assert by_joint == expected

@@ -2,7 +2,9 @@
 
 - `wrap_angle`: angles to [-pi, pi);
 - `QuadraticCost`: the diagonal quadratic cost x'Qx + u'Ru that the sources' rewards negate;
-- `JointStatePhysics`: a `dm_control.mujoco.Physics` whose state vector is the angles of named
+- `InlineCheckedPhysics`: dm_control's Physics with its step, forward and invalid-state check
+  on the raw structs (the same results, less Python per step; the walker's physics uses it too);
+- `JointStatePhysics`: an `InlineCheckedPhysics` whose state vector is the angles of named
   hinge joints followed by their rates, plus the readers of physical parameters from the
   compiled model (inertia about a hinge, centre-of-mass distance, torque per volt, numerics);
 - `JointStateTask`: the rlbench `Task` over that state. It keeps the physics state identical to
@@ -109,7 +111,56 @@ class QuadraticCost:
         return np.diag(self.state_weights).astype(float), np.diag(self.action_weights).astype(float)
 
 
-class JointStatePhysics(dm_mujoco.Physics):
+class InlineCheckedPhysics(dm_mujoco.Physics):
+    """A `dm_control.mujoco.Physics` whose step, forward and set_control are dm_control's own,
+    bit for bit, on the raw MuJoCo structs, with its invalid-state check inline (`_checked`):
+    dm_control's per-call wrappers cost more than the physics on small models."""
+
+    def _checked(self, function, *args) -> None:
+        """`function(*args)` under the semantics of dm_control's `check_invalid_state` (a new
+        MuJoCo warning raises `PhysicsError`, or is logged inside `suppress_physics_errors`).
+        Its generator context manager costs more than mj_forward itself on these models, so
+        the warning counts are compared here; only when one grew is dm_control's own check
+        replayed over the same counts, so the error and its message are dm_control's."""
+        warnings = self._warnings
+        before = warnings.tobytes()  # a byte compare: the cheapest "did any count change"
+        function(*args)
+        if warnings.tobytes() == before:
+            return
+        np.copyto(self._warnings_before, np.frombuffer(before, dtype=warnings.dtype).reshape(warnings.shape))
+        np.greater(warnings, self._warnings_before, out=self._new_warnings)
+        if any(self._new_warnings):
+            after = warnings.copy()
+            warnings[:] = self._warnings_before
+            with self.check_invalid_state():
+                warnings[:] = after
+
+    def set_control(self, control) -> None:
+        """dm_control's `Physics.set_control`, on the raw mjData.ctrl (the same memory)."""
+        np.copyto(self.data.ptr.ctrl, control)
+
+    def step(self, nstep: int = 1) -> None:
+        """dm_control's `Physics.step` (its legacy split step included), check inline."""
+        self._checked(_legacy_step if self.legacy_step else mujoco.mj_step, self.model.ptr, self.data.ptr, nstep)
+
+    def forward(self) -> None:
+        """dm_control's `Physics.forward` (mj_forward), check inline."""
+        self._checked(mujoco.mj_forward, self.model.ptr, self.data.ptr)
+
+    def forward_after_step(self) -> None:
+        """`forward()` bit for bit, right after `step` when nothing has written the state since.
+
+        dm_control's legacy step ends with `mj_step1`: the position and velocity stages are
+        already those of the current qpos and qvel, so only the acceleration stage is left
+        (`mj_forwardSkip` from mjSTAGE_VEL: actuator forces, accelerations, constraint forces,
+        acceleration sensors). Without the legacy step, the whole `mj_forward`."""
+        if self.legacy_step:
+            self._checked(mujoco.mj_forwardSkip, self.model.ptr, self.data.ptr, mujoco.mjtStage.mjSTAGE_VEL, 0)
+        else:
+            self.forward()
+
+
+class JointStatePhysics(InlineCheckedPhysics):
     """Physics whose state vector is x = (angles of `state_joints`, their rates), rad and rad/s.
 
     Subclasses name their hinge joints in `state_joints`, which must be all the model's degrees
@@ -155,50 +206,6 @@ class JointStatePhysics(dm_mujoco.Physics):
             data.qpos[qpos_adr] = state[: len(qpos_adr)]
             data.qvel[dof_adr] = state[len(qpos_adr):]
         self.forward()
-
-    # --- dm_control's step and forward, with its invalid-state check inline -----------------
-    def _checked(self, function, *args) -> None:
-        """`function(*args)` under the semantics of dm_control's `check_invalid_state` (a new
-        MuJoCo warning raises `PhysicsError`, or is logged inside `suppress_physics_errors`).
-        Its generator context manager costs more than mj_forward itself on these models, so
-        the warning counts are compared here; only when one grew is dm_control's own check
-        replayed over the same counts, so the error and its message are dm_control's."""
-        warnings = self._warnings
-        before = warnings.tobytes()  # a byte compare: the cheapest "did any count change"
-        function(*args)
-        if warnings.tobytes() == before:
-            return
-        np.copyto(self._warnings_before, np.frombuffer(before, dtype=warnings.dtype).reshape(warnings.shape))
-        np.greater(warnings, self._warnings_before, out=self._new_warnings)
-        if any(self._new_warnings):
-            after = warnings.copy()
-            warnings[:] = self._warnings_before
-            with self.check_invalid_state():
-                warnings[:] = after
-
-    def set_control(self, control) -> None:
-        """dm_control's `Physics.set_control`, on the raw mjData.ctrl (the same memory)."""
-        np.copyto(self.data.ptr.ctrl, control)
-
-    def step(self, nstep: int = 1) -> None:
-        """dm_control's `Physics.step` (its legacy split step included), check inline."""
-        self._checked(_legacy_step if self.legacy_step else mujoco.mj_step, self.model.ptr, self.data.ptr, nstep)
-
-    def forward(self) -> None:
-        """dm_control's `Physics.forward` (mj_forward), check inline."""
-        self._checked(mujoco.mj_forward, self.model.ptr, self.data.ptr)
-
-    def forward_after_step(self) -> None:
-        """`forward()` bit for bit, right after `step` when nothing has written the state since.
-
-        dm_control's legacy step ends with `mj_step1`: the position and velocity stages are
-        already those of the current qpos and qvel, so only the acceleration stage is left
-        (`mj_forwardSkip` from mjSTAGE_VEL: actuator forces, accelerations, constraint forces,
-        acceleration sensors). Without the legacy step, the whole `mj_forward`."""
-        if self.legacy_step:
-            self._checked(mujoco.mj_forwardSkip, self.model.ptr, self.data.ptr, mujoco.mjtStage.mjSTAGE_VEL, 0)
-        else:
-            self.forward()
 
     @functools.cached_property
     def _joint_addresses(self) -> dict[str, tuple[int, int]]:

@@ -82,13 +82,13 @@ from dataclasses import dataclass, field
 
 import mujoco as mj
 import numpy as np
-from dm_control import mujoco
 from dm_control.rl import control
 from dm_control.utils import containers
 from dm_env import specs
 
 from controllers.walker_gait import fixed_loop_voltages
 from rlbench.suite import base
+from rlbench.suite.common import InlineCheckedPhysics
 from rlbench_models import model_path
 
 CONTROL_TIMESTEP = 1.0 / 30.0     # s (source: 30 Hz)
@@ -102,6 +102,7 @@ STANCE_TIE = 0.001                # m, ankles closer than this count as side by 
 
 MOTOR_JOINTS = ("shoulder", "hip_left", "hip_right", "knee_left", "knee_right", "ankle_left", "ankle_right")
 ENERGY_JOINTS = ("hip_left", "hip_right", "knee_left", "knee_right")   # the source counts these
+_ENERGY_MOTORS = np.array([MOTOR_JOINTS.index(j) for j in ENERGY_JOINTS])   # their places in MOTOR_JOINTS
 SIDES = ("left", "right")
 FOOT_SENSORS = ("toe_left", "heel_left", "toe_right", "heel_right")
 OBSERVED_JOINTS = {
@@ -157,8 +158,9 @@ class Motor:
         return float(np.sum(np.maximum(0.0, voltages * self.current(voltages, rate))) * duration)
 
 
-class Physics(mujoco.Physics):
-    """The walker's physics with named accessors (SI units, the model's sign convention)."""
+class Physics(InlineCheckedPhysics):
+    """The walker's physics with named accessors (SI units, the model's sign convention). The
+    accessors read the raw mjData (`data.ptr`): dm_control's named wrapper costs more per read."""
 
     def numeric(self, name: str) -> float:
         """The model's <numeric> field `name`."""
@@ -198,27 +200,27 @@ class Physics(mujoco.Physics):
 
     def angles(self, joints) -> np.ndarray:
         """Angles of the named hinges, rad."""
-        return self.data.qpos[self._index(0, tuple(joints))]
+        return self.data.ptr.qpos[self._index(0, tuple(joints))]
 
     def rates(self, joints) -> np.ndarray:
         """Rates of the named hinges, rad/s."""
-        return self.data.qvel[self._index(1, tuple(joints))]
+        return self.data.ptr.qvel[self._index(1, tuple(joints))]
 
     def torso_angle(self) -> float:
         """Torso pitch, rad (0 upright, > 0 leaning back)."""
-        return float(self.data.qpos[self._addresses["torso"][0]])
+        return float(self.data.ptr.qpos[self._addresses["torso"][0]])
 
     def torso_x(self) -> float:
         """Horizontal position of the boom pivot (torso frame origin), m."""
-        return float(self.data.qpos[self._addresses["root_x"][0]])
+        return float(self.data.ptr.qpos[self._addresses["root_x"][0]])
 
     def forward_speed(self) -> float:
         """Horizontal speed of the boom pivot, m/s."""
-        return float(self.data.qvel[self._addresses["root_x"][1]])
+        return float(self.data.ptr.qvel[self._addresses["root_x"][1]])
 
     def foot_forces(self) -> np.ndarray:
         """Normal forces on toe_left, heel_left, toe_right, heel_right, N (touch sensors)."""
-        return self.data.sensordata[self._foot_sensor_index]
+        return self.data.ptr.sensordata[self._foot_sensor_index]
 
     def feet_touching(self) -> tuple[bool, bool]:
         """(left, right): whether each foot's toe or heel carries a normal force."""
@@ -227,11 +229,11 @@ class Physics(mujoco.Physics):
 
     def ankle_x(self, side: str) -> float:
         """Horizontal position of the `side` ankle axis, m."""
-        return float(self.data.site_xpos[self._ankle_sites[side], 0])
+        return float(self.data.ptr.site_xpos[self._ankle_sites[side], 0])
 
     def voltages(self) -> np.ndarray:
         """Voltages applied to the seven motors (MOTOR_JOINTS order) in the current step, V."""
-        return self.data.ctrl[: len(MOTOR_JOINTS)].copy()  # the model's first actuators, in this order
+        return self.data.ptr.ctrl[: len(MOTOR_JOINTS)].copy()  # the model's first actuators, in this order
 
     def motor_torques(self) -> np.ndarray:
         """Joint torques of the seven motors at the current rates, N m (drive minus back-EMF)."""
@@ -354,6 +356,19 @@ class Walker(base.Task):
         self.start, self.observation, self.actuation, self.extras = start, observation, actuation, extras
         self.initial_noise, self.success_speed = float(initial_noise), float(success_speed)
         self.weights = RewardWeights(time_reward, energy_reward, progress_reward, support_reward, fall_reward)
+        self._names = self.observation_names()
+        # Per stance (True: the left leg stands), the model joints of the role-named joints the
+        # steps use, so a step looks up tuples instead of renaming joints.
+        held = ("shoulder", "knee_stance", "ankle_stance", "ankle_swing")
+        roles = {s: {n: physical_joint(n, s) for n in OBSERVED_JOINTS[observation] + LEARNED_JOINTS + held}
+                 for s in (True, False)}
+        self._observed = {s: tuple(roles[s][n] for n in OBSERVED_JOINTS[observation]) for s in roles}
+        self._stance_hip = {s: (roles[s]["hip_stance"],) for s in roles}
+        self._held = {s: tuple(roles[s][n] for n in held) for s in roles}
+        # Where each action entry (and, for "learned", each held loop's voltage) goes in MOTOR_JOINTS.
+        self._action_motor = {s: np.array([MOTOR_JOINTS.index(roles[s][n]) for n in self.action_names()])
+                              for s in roles}
+        self._held_motor = {s: np.array([MOTOR_JOINTS.index(j) for j in self._held[s]]) for s in roles}
         self.stance_is_left = True
         self.trial = TrialRecord()
         self._start_rates = np.zeros(len(ENERGY_JOINTS))
@@ -387,9 +402,6 @@ class Walker(base.Task):
                                            True)
         self.trial = TrialRecord(start_x=physics.torso_x(), last=StepRecord(touching=physics.feet_touching()))
 
-    def _role(self, name: str) -> str:
-        return physical_joint(name, self.stance_is_left)
-
     def _footstep_length(self, physics: Physics) -> float:
         """x(swing ankle) - x(stance ankle) under the current roles, m."""
         stance, swing = ("left", "right") if self.stance_is_left else ("right", "left")
@@ -401,13 +413,13 @@ class Walker(base.Task):
         names = self.action_names()
         if action.shape != (len(names),):
             raise ValueError(f"walker action: expected {len(names)} voltages for {list(names)}, got shape {action.shape}")
-        commanded = dict(zip((self._role(n) for n in names), action))
+        stance = self.stance_is_left
+        voltages = np.empty(len(MOTOR_JOINTS))
+        voltages[self._action_motor[stance]] = action
         if self.actuation == "learned":
-            held = ("shoulder", "knee_stance", "ankle_stance", "ankle_swing")
-            commanded.update(zip((self._role(n) for n in held),
-                                 fixed_loop_voltages(*physics.angles([self._role(n) for n in held]))))
+            voltages[self._held_motor[stance]] = fixed_loop_voltages(*physics.angles(self._held[stance]))
         limit = physics.voltage_limit
-        return np.clip(np.array([commanded[j] for j in MOTOR_JOINTS]), -limit, limit)
+        return np.minimum(np.maximum(voltages, -limit), limit)  # np.clip's definition, without its dispatch
 
     def before_step(self, action, physics: Physics) -> None:
         physics.data.ctrl[: len(MOTOR_JOINTS)] = self.motor_voltages(action, physics)
@@ -415,14 +427,14 @@ class Walker(base.Task):
         self._start_length = self._footstep_length(physics)
 
     def after_step(self, physics: Physics) -> None:
-        voltages = physics.voltages()[[MOTOR_JOINTS.index(j) for j in ENERGY_JOINTS]]
+        voltages = physics.data.ptr.ctrl[_ENERGY_MOTORS]
         energy = physics.motor.electrical_energy(voltages, self._start_rates, physics.rates(ENERGY_JOINTS),
                                                    CONTROL_TIMESTEP)
         progress = self._footstep_length(physics) - self._start_length
         touching = physics.feet_touching()
         was_left = self.stance_is_left
         self.stance_is_left = stance_after(touching, (physics.ankle_x("left"), physics.ankle_x("right")), was_left)
-        fell = has_fallen(physics.torso_angle(), physics.angles([self._role("hip_stance")])[0])
+        fell = has_fallen(physics.torso_angle(), physics.angles(self._stance_hip[self.stance_is_left])[0])
         step = StepRecord(energy, progress, touching, fell, footstep=self.stance_is_left != was_left)
         t = self.trial
         t.energy += energy
@@ -439,14 +451,14 @@ class Walker(base.Task):
         return 0.0 if self.trial.last.fell else None
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        joints = [self._role(j) for j in OBSERVED_JOINTS[self.observation]]
+        joints = self._observed[self.stance_is_left]
         values = np.concatenate([physics.angles(joints), physics.rates(joints)])
         if self.extras:
             values = np.concatenate([values, physics.foot_forces(),
                                      [float(self.stance_is_left), physics.forward_speed(), self.trial.last.energy,
                                       physics.torso_x() - self.trial.start_x], physics.motor_torques()])
-        return collections.OrderedDict((name, values[i:i + 1].copy())
-                                       for i, name in enumerate(self.observation_names()))
+        # (1,) views of the fresh `values`, one per name (each observation owns its own array)
+        return collections.OrderedDict((name, values[i:i + 1]) for i, name in enumerate(self._names))
 
     # --- rlbench extras -------------------------------------------------------------------------
     def elapsed(self) -> float:
