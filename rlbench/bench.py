@@ -8,9 +8,10 @@ Every figure is one control step (a task's control period, with its physics sub-
 - `rlbench env`: `Environment.step` of the rlbench task (dm_control's machinery plus the task);
 - `rlbench vector (N)`: `rlbench.vector.VectorEnv` with N copies, auto-resets included
   (batched through the transition model where the task allows, else each copy in turn);
-- `dm_control pendulum/swingup`: dm_control's own suite task, as the reference wrapper cost.
+- `dm_control pendulum/swingup` and `dm_control walker/walk`: dm_control's own suite tasks, as
+  the reference wrapper costs (`REFERENCES`); each task is compared with the closer one.
 Ratios are printed against raw mj_step (env), against the rollout at the same N (vector) and
-against dm_control's pendulum. Learner figures (updates per second) come from the learner
+against the task's dm_control reference. Learner figures (updates per second) come from the learner
 families' own bench hooks; `peak_rss_mb` is the process's peak resident memory after all of it.
 With `learning=True` (`rlbench bench --learning`): the time-to-learn table
 (`rlbench.studies.time_to_learn`), and Stable-Baselines3 on the same tasks when installed. With
@@ -125,6 +126,28 @@ def learner_rates() -> dict[str, dict[str, float]]:
             "approximate (DC pendulum, the experiments' parameters)": approximate_update_rates()}
 
 
+# dm_control's suite tasks the rlbench tasks are compared with: its pendulum (one hinge, one
+# actuator: the DC pendulum's equivalent, and the reference of every task without a closer one)
+# and its planar walker (the walker's equivalent: a planar biped with floor contacts).
+REFERENCES = {"dm_control pendulum/swingup": ("pendulum", "swingup"), "dm_control walker/walk": ("walker", "walk")}
+CLOSEST_REFERENCE = {"walker": "dm_control walker/walk"}   # by rlbench domain; the rest: the pendulum
+
+
+def reference_for(task_name: str) -> str:
+    """The `REFERENCES` entry a "domain/task" is compared with."""
+    return CLOSEST_REFERENCE.get(task_name.split("/")[0], "dm_control pendulum/swingup")
+
+
+def reference_rates(domain: str, task: str, steps: int) -> dict[str, Any]:
+    """The env, raw mj_step and wrapper figures of dm_control's own suite task `domain/task`."""
+    from dm_control import suite as dm_suite
+
+    env = dm_suite.load(domain, task, task_kwargs={"random": 0})
+    n_sub = int(round(env.control_timestep() / env.physics.model.opt.timestep))
+    return {"env_steps_per_s": env_rate(env, steps), "raw_mj_step_per_s": raw_rate(env.physics.model.ptr, n_sub, steps),
+            "wrapper_cpu_us": wrapper_cpu_us(env, n_sub, steps), "physics_substeps": n_sub}
+
+
 PER_COPY_MAX = 8   # per-copy vectors step one Environment after another: N beyond this adds nothing but build time
 
 
@@ -157,7 +180,8 @@ def task_rates(domain: str, task: str, steps: int, batches: Sequence[int]) -> di
     row = {"env_steps_per_s": env_rate(env, steps),
            "raw_mj_step_per_s": raw_rate(physics.model.ptr, n_sub, steps),
            "wrapper_cpu_us": wrapper_cpu_us(env, n_sub, steps),
-           "physics_substeps": n_sub, "rollout_per_s": {}, "vector_per_s": {}}
+           "physics_substeps": n_sub, "rollout_per_s": {}, "vector_per_s": {},
+           "reference": reference_for(f"{domain}/{task}")}
     model = env.task.transition_model(physics)
     row["vector_batched"] = batched = VectorEnv(domain, task, [0]).batched
     for n in batches:
@@ -171,24 +195,17 @@ def task_rates(domain: str, task: str, steps: int, batches: Sequence[int]) -> di
 def run(steps: int = 20000, batches: Sequence[int] = (1, 8, 64, 256), learning: bool = False,
         seeds: int = 5, tasks: Sequence[str] | None = None, experiments: Sequence[str] = (),
         jobs: int = 1, results_dir: Path = Path("runs/time_to_learn"), sb3: Sequence[str] = ()) -> dict[str, Any]:
-    """All figures: per task, the dm_control reference, the learners' update rates, peak memory;
+    """All figures: per task, against its dm_control reference, the learners' update rates, peak memory;
     with `learning`, the time-to-learn table. `tasks`: "domain/task" names (default: all).
     `experiments`: experiment YAMLs ("all": every one in experiments/) whose time to learn over
     `seeds` seeds is measured in `jobs` processes, each result kept in `results_dir` and reused
     by the next call (`rlbench.studies.experiments_sweep`), with the SB3 settings `sb3` (short
     names) next to each online one."""
-    from dm_control import suite as dm_suite
-
     from rlbench import suite
 
     start_load = os.getloadavg()[0]
-    pendulum = dm_suite.load("pendulum", "swingup", task_kwargs={"random": 0})
-    pendulum_substeps = int(round(pendulum.control_timestep() / pendulum.physics.model.opt.timestep))
-    reference = {"env_steps_per_s": env_rate(pendulum, steps),
-                 "raw_mj_step_per_s": raw_rate(pendulum.physics.model.ptr, pendulum_substeps, steps),
-                 "wrapper_cpu_us": wrapper_cpu_us(pendulum, pendulum_substeps, steps),
-                 "physics_substeps": pendulum_substeps}
-    results: dict[str, Any] = {"dm_control pendulum/swingup": reference, "tasks": {}, "batches": list(batches)}
+    results: dict[str, Any] = {"references": {name: reference_rates(*task, steps) for name, task in REFERENCES.items()},
+                               "tasks": {}, "batches": list(batches)}
     for domain, task in suite.ALL_TASKS:
         if tasks is not None and f"{domain}/{task}" not in tasks:
             continue
@@ -220,8 +237,8 @@ def wrapper_us(row: dict[str, Any]) -> float:
     return 1e6 * (1.0 / row["env_steps_per_s"] - 1.0 / row["raw_mj_step_per_s"])
 
 
-def _env_line(name: str, row: dict[str, Any], reference: dict[str, Any]) -> str:
-    return (f"| {name} | {row['physics_substeps']} | {row['raw_mj_step_per_s']:,.0f} | "
+def _env_line(name: str, row: dict[str, Any], reference: dict[str, Any], against: str) -> str:
+    return (f"| {name} | {against} | {row['physics_substeps']} | {row['raw_mj_step_per_s']:,.0f} | "
             f"{row['env_steps_per_s']:,.0f} | {row['env_steps_per_s'] / row['raw_mj_step_per_s']:.3f} | "
             f"{row['env_steps_per_s'] / reference['env_steps_per_s']:.2f} | {wrapper_us(row):.0f} | "
             f"{wrapper_us(row) / wrapper_us(reference):.2f} | {row['wrapper_cpu_us']:.1f} | "
@@ -229,17 +246,18 @@ def _env_line(name: str, row: dict[str, Any], reference: dict[str, Any]) -> str:
 
 
 def format_table(results: dict[str, Any]) -> str:
-    reference = results["dm_control pendulum/swingup"]
+    references = results["references"]
     batches = results.get("batches", [])
     lines = ["Control steps per second; wrapper = microseconds per step the environment adds to bare mj_step "
              "(the fair comparison across models with different sub-steps): from the wall-clock rates, and as "
              "CPU time with the two loops alternating (best block of each; steadier on a loaded machine).", "",
-             "| task | substeps | raw mj_step /s | env /s | env / raw | env / dm_control | wrapper us | "
-             "wrapper / dm_control's | wrapper CPU us | CPU wrapper / dm_control's |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
-             _env_line("dm_control pendulum/swingup (reference)", reference, reference)]
+             "| task | dm_control reference | substeps | raw mj_step /s | env /s | env / raw | env / dm_control | "
+             "wrapper us | wrapper / dm_control's | wrapper CPU us | CPU wrapper / dm_control's |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines += [_env_line(f"{name} (reference)", row, row, "itself") for name, row in references.items()]
     for name, row in results["tasks"].items():
-        lines.append(_env_line(name, row, reference))
+        against = row.get("reference", reference_for(name))
+        lines.append(_env_line(name, row, references[against], against.removeprefix("dm_control ")))
     lines += ["", "Control steps per second summed over N copies: rollout = the batched transition model "
               "alone, vector = rlbench.vector.VectorEnv (resets included); ratio = vector / rollout.", "",
               "| task | vector mode | " + " | ".join(f"N={n} rollout | N={n} vector | ratio" for n in batches) + " |",

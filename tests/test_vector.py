@@ -115,11 +115,21 @@ def test_bench_measures_the_vector_against_its_rollout():
     walker = suite.load("walker", "walk", {"random": 0})
     assert walker.action_spec().shape[0] != walker.physics.model.nu
     assert np.isfinite(bench.wrapper_cpu_us(walker, 20, steps=5, blocks=1))
-    reference = {"env_steps_per_s": 1e4, "raw_mj_step_per_s": 1e5, "physics_substeps": 1, "wrapper_cpu_us": 20.0}
-    table = bench.format_table({"dm_control pendulum/swingup": reference, "batches": [1, 64], "peak_rss_mb": 1.0,
-                                "tasks": {"dcsc_pendulum/swingup": row, "rotary_pendulum/track": track}})
+    walker_row = {"env_steps_per_s": 2e3, "raw_mj_step_per_s": 4e3, "physics_substeps": 20, "wrapper_cpu_us": 90.0,
+                  "rollout_per_s": {}, "vector_per_s": {1: 1e3}, "reference": bench.reference_for("walker/walk")}
+    pendulum = {"env_steps_per_s": 1e4, "raw_mj_step_per_s": 1e5, "physics_substeps": 1, "wrapper_cpu_us": 20.0}
+    dm_walker = {"env_steps_per_s": 5e3, "raw_mj_step_per_s": 1e4, "physics_substeps": 10, "wrapper_cpu_us": 45.0}
+    table = bench.format_table({"references": {"dm_control pendulum/swingup": pendulum, "dm_control walker/walk": dm_walker},
+                                "batches": [1, 64], "peak_rss_mb": 1.0,
+                                "tasks": {"dcsc_pendulum/swingup": row, "rotary_pendulum/track": track,
+                                          "walker/walk": walker_row}})
     assert "| rotary_pendulum/track | per copy |" in table and "| dcsc_pendulum/swingup | batched |" in table
+    # each task against its closest dm_control task: the pendulums against the pendulum, the walker the walker
+    assert row["reference"] == track["reference"] == "dm_control pendulum/swingup"
+    assert "| dcsc_pendulum/swingup | pendulum/swingup | 5 |" in table
     assert f"| {row['wrapper_cpu_us']:.1f} | {row['wrapper_cpu_us'] / 20.0:.2f} |" in table
+    assert "| walker/walk | walker/walk | 20 |" in table and "| 90.0 | 2.00 |" in table
+    assert "| dm_control walker/walk (reference) | itself | 10 |" in table
 
 
 def test_one_row_equals_its_row_in_a_batch_bit_for_bit():
