@@ -457,7 +457,7 @@ class Walker(base.Task):
             values = np.concatenate([values, physics.foot_forces(),
                                      [float(self.stance_is_left), physics.forward_speed(), self.trial.last.energy,
                                       physics.torso_x() - self.trial.start_x], physics.motor_torques()])
-        # (1,) views of the fresh `values`, one per name (each observation owns its own array)
+        # (1,) views of `values`: fresh each call, so no entry aliases mjData or an earlier observation
         return collections.OrderedDict((name, values[i:i + 1]) for i, name in enumerate(self._names))
 
     # --- rlbench extras -------------------------------------------------------------------------
