@@ -79,26 +79,32 @@ def raw_rate(model: mujoco.MjModel, n_substeps: int, steps: int, seed: int = 0) 
 
 
 def wrapper_cpu_us(env, n_substeps: int, steps: int, blocks: int = 9, seed: int = 0) -> float:
-    """CPU microseconds per control step that `env` adds to a bare `mj_step(model, data, n_substeps)`
-    loop on a copy of its model: both loops run in alternating blocks of `steps` steps (so both
-    see the same load), each timed with process CPU time; the best block of each is taken, and
-    the wrapper is their difference. Uniform random actions, resets included."""
+    """CPU microseconds per control step that `env` adds to bare `mj_step(model, data, n_substeps)`
+    on the same states. Each block steps `env` `steps` times under uniform random actions (resets
+    included), saving its physics before each step (`mj_getState`, mjSTATE_INTEGRATION: positions,
+    velocities, controls, warm start...); then a bare loop on a copy of the model restores each
+    saved state (`mj_setState`, the same cost as the save) and steps it. So both loops integrate
+    the same states, contacts included: on the walker a bare loop left to itself soon lies on the
+    floor with other contacts than the env's episodes. The two loops alternate block by block, so
+    both see the same load; process CPU time, the best block of each; the wrapper is their difference."""
     rng = np.random.default_rng(seed)
     spec = env.action_spec()
     actions = rng.uniform(spec.minimum, spec.maximum, size=(steps, *spec.shape))
-    model = env.physics.model.ptr
+    model, live = env.physics.model.ptr, env.physics.data.ptr
     data = mujoco.MjData(model)
-    controls = random_controls(model, steps, rng)
+    signature = mujoco.mjtState.mjSTATE_INTEGRATION
+    states = np.empty((steps, mujoco.mj_stateSize(model, signature)))
     timestep = env.reset()
     best_env = best_raw = float("inf")
     for _ in range(blocks):
         start = time.process_time()
-        for action in actions:
+        for action, state in zip(actions, states):
+            mujoco.mj_getState(model, live, state, signature)
             timestep = env.reset() if timestep.last() else env.step(action)
         best_env = min(best_env, time.process_time() - start)
         start = time.process_time()
-        for control in controls:
-            data.ctrl[:] = control
+        for state in states:
+            mujoco.mj_setState(model, data, state, signature)
             mujoco.mj_step(model, data, nstep=n_substeps)
         best_raw = min(best_raw, time.process_time() - start)
     return 1e6 * (best_env - best_raw) / steps
@@ -250,7 +256,8 @@ def format_table(results: dict[str, Any]) -> str:
     batches = results.get("batches", [])
     lines = ["Control steps per second; wrapper = microseconds per step the environment adds to bare mj_step "
              "(the fair comparison across models with different sub-steps): from the wall-clock rates, and as "
-             "CPU time with the two loops alternating (best block of each; steadier on a loaded machine).", "",
+             "CPU time with bare mj_step replaying the env's own states, the two loops alternating (best block of "
+             "each; steadier on a loaded machine, and fair on contact-rich models).", "",
              "| task | dm_control reference | substeps | raw mj_step /s | env /s | env / raw | env / dm_control | "
              "wrapper us | wrapper / dm_control's | wrapper CPU us | CPU wrapper / dm_control's |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
