@@ -457,8 +457,9 @@ class Walker(base.Task):
             values = np.concatenate([values, physics.foot_forces(),
                                      [float(self.stance_is_left), physics.forward_speed(), self.trial.last.energy,
                                       physics.torso_x() - self.trial.start_x], physics.motor_torques()])
-        # (1,) views of `values`: fresh each call, so no entry aliases mjData or an earlier observation
-        return collections.OrderedDict((name, values[i:i + 1]) for i, name in enumerate(self._names))
+        # (1,) views of `values` (its rows as a column, as JointStateTask's): fresh each call, so no
+        # entry aliases mjData or an earlier observation
+        return collections.OrderedDict(zip(self._names, values[:, None]))
 
     # --- rlbench extras -------------------------------------------------------------------------
     def elapsed(self) -> float:
