@@ -49,14 +49,18 @@ def random_transitions(env, count: int, rng: np.random.Generator) -> list[Transi
     return transitions
 
 
-def approximate_update_rates(transitions: int = 2_000, seed: int = 0) -> dict[str, float]:
-    """{measure: rate} (see the module docstring)."""
+def approximate_update_rates(transitions: int = 2_000, passes: int = 5, seed: int = 0) -> dict[str, float]:
+    """{measure: rate} (see the module docstring). The ER learner learns from the same walk of
+    `transitions` `passes` times over, and its rate is the fastest pass's: one pass takes about
+    0.3 s, short enough for a single one to scatter by 2x."""
     env, learner = _learner("dcsc_pendulum_swingup_er_q_learning", seed)
     walk = random_transitions(env, transitions, np.random.default_rng(seed))
-    start = time.perf_counter()
-    for transition in walk:
-        learner.update(transition)
-    seconds = time.perf_counter() - start
+    seconds = float("inf")
+    for _ in range(passes):
+        start = time.perf_counter()
+        for transition in walk:
+            learner.update(transition)
+        seconds = min(seconds, time.perf_counter() - start)
     replays = learner.params.replays_per_step
     rates = {"ER Q-learning, 41x21 MFs: real transitions/s": len(walk) / seconds,
              f"ER Q-learning: replayed transitions/s ({replays} per real one)": len(walk) * replays / seconds}
