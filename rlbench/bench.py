@@ -58,8 +58,8 @@ def env_rate(env, steps: int, seed: int = 0) -> float:
 
 
 def random_controls(model: mujoco.MjModel, count: int, rng: np.random.Generator) -> np.ndarray:
-    """`count` controls (count, nu), uniform in the actuators' control ranges: what the bare
-    mj_step loops feed (the model's actuators, which need not match a task's action spec)."""
+    """`count` controls (count, nu), uniform in the actuators' control ranges: what `raw_rate`'s
+    bare mj_step loop feeds (the model's actuators, which need not match a task's action spec)."""
     low, high = model.actuator_ctrlrange.T
     return rng.uniform(low, high, size=(count, model.nu))
 
@@ -263,7 +263,7 @@ def format_table(results: dict[str, Any]) -> str:
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     lines += [_env_line(f"{name} (reference)", row, row, "itself") for name, row in references.items()]
     for name, row in results["tasks"].items():
-        against = row.get("reference", reference_for(name))
+        against = row["reference"]
         lines.append(_env_line(name, row, references[against], against.removeprefix("dm_control ")))
     lines += ["", "Control steps per second summed over N copies: rollout = the batched transition model "
               "alone, vector = rlbench.vector.VectorEnv (resets included); ratio = vector / rollout.", "",
