@@ -9,17 +9,20 @@ trajectories, bit for bit, resets included (tests/test_vector.py checks it for e
 
 Two ways to step, chosen per task (`batched="auto"`):
 
-- batched: where the task has a batched transition model that is exact over its observation
-  (`rlbench.suite.transition`), the physics of all N copies runs in one `mujoco.rollout` call
-  (threads across the cores), and observations, rewards, terminations and time limits are
-  numpy arrays over the batch. The copies' own Environments then only serve resets: their
-  physics is not advanced between resets (read states from the `VectorStep`s).
-  A task whose state entries follow the clock (the track's reference schedule: its
-  `clock_entries(step)`) has them set per copy at that copy's own step count, as each copy's
-  `after_step` would.
+- batched: the physics of all N copies runs in one `mujoco.rollout` call (threads across the
+  cores), and observations, rewards, terminations and time limits are numpy arrays over the
+  batch. The copies' own Environments then only serve resets: their physics is not advanced
+  between resets (read states from the `VectorStep`s). A lockstep stepper does the stepping
+  (`restart(i, observation)` after copy i's reset, `step(actions, steps)` for all copies):
+  - a task's own, from its hook `lockstep(environments)` (the walker: full physics states,
+    stance legs and foot positions carried per copy, `rlbench.suite.walker.WalkerLockstep`);
+  - otherwise, where the task has a batched transition model that is exact over its
+    observation (`rlbench.suite.transition`), `TransitionLockstep`: the observations are the
+    states. A task whose state entries follow the clock (the track's reference schedule: its
+    `clock_entries(step)`) has them set per copy at that copy's own step count, as each
+    copy's `after_step` would.
 - per copy (the fallback): each copy's `Environment.step` in turn. Used for the discrete MDPs
-  and for tasks without a transition model (walker: contacts and the gait phase in its reward;
-  goalkeeper: the camera's history).
+  and for the goalkeeper (the camera's history, shots launched between steps).
 
 Auto-reset, "same step": when a copy's episode ends (termination, discount 0, or the time limit,
 a truncation with discount 1, as in dm_control where the time limit wins), the step that ended
@@ -64,6 +67,31 @@ class VectorStep:
         return self.terminated | self.truncated
 
 
+class TransitionLockstep:
+    """The lockstep stepper of a task whose batched transition model is exact over its
+    observation (module docstring): each copy's state is its observation."""
+
+    def __init__(self, model, environments: Sequence[Any]):
+        self._model, self._tasks = model, [env.task for env in environments]
+        self._clocked = hasattr(self._tasks[0], "clock_entries")
+        self._states = np.zeros((len(environments), model.state_dim))
+
+    def restart(self, i: int, observation: np.ndarray) -> None:
+        """Copy i starts an episode at `observation`."""
+        self._states[i] = observation
+
+    def step(self, actions: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(next observations (N, d), rewards (N,), terminal flags (N,)); `steps` (N,) is each
+        copy's count of control steps in its episode after this one."""
+        next_states, reward, terminal = self._model.step(self._states, actions)
+        if self._clocked:
+            for i, (task, step) in enumerate(zip(self._tasks, steps.tolist())):
+                for column, value in task.clock_entries(step).items():
+                    next_states[i, column] = value
+        self._states = next_states.copy()
+        return next_states, reward, terminal
+
+
 class VectorEnv:
     """N copies of `domain/task` in lockstep (module docstring).
 
@@ -96,24 +124,25 @@ class VectorEnv:
         with shared_models():   # one compiled model, one MjData per copy
             self.envs = [suite.load(domain, task, {**self._options, "random": seed}) for seed in seeds]
         self.problem = describe(self.envs[0])
-        model, why_not = self._batched_model(domain, task)
-        if self._batched is True and model is None:
+        lockstep, why_not = self._lockstep() if self._batched else (None, None)
+        if self._batched is True and lockstep is None:
             raise ValueError(f"batched: {domain}/{task} cannot be stepped batched: {why_not}")
-        self._model = model if self._batched else None
+        self._stepper = lockstep
         # dm_control's own time limit in control steps (a float; the episode ends at count >= limit)
-        self._step_limit = self.envs[0]._step_limit if self._model is not None else None
+        self._step_limit = self.envs[0]._step_limit if lockstep is not None else None
         self._steps = np.zeros(len(seeds), dtype=np.int64)
-        self._clocked = self._model is not None and hasattr(self.envs[0].task, "clock_entries")
         self._observation: np.ndarray | None = None
 
-    def _batched_model(self, domain: str, task: str):
-        """(the task's transition model, None) when it can step the batch exactly, else (None, why)."""
+    def _lockstep(self):
+        """(the copies' lockstep stepper, None) when the batch can be stepped exactly, else (None, why)."""
         if not hasattr(self.envs[0], "physics"):
             return None, "a discrete MDP has no physics to batch"
-        model = self.problem.model
-        if model is None:
-            return None, "the task has no batched transition model"
-        return model, None
+        hook = getattr(self.envs[0].task, "lockstep", None)
+        if hook is not None:
+            return hook(self.envs), None
+        if self.problem.model is None:
+            return None, "the task has neither a lockstep stepper nor a batched transition model"
+        return TransitionLockstep(self.problem.model, self.envs), None
 
     # --- properties ---------------------------------------------------------------------------
     @property
@@ -123,7 +152,7 @@ class VectorEnv:
     @property
     def batched(self) -> bool:
         """Whether the physics runs batched (else each copy steps its own Environment)."""
-        return self._model is not None
+        return self._stepper is not None
 
     def observation_spec(self):
         """The flat observation's spec of one copy (a DiscreteArray for an MDP)."""
@@ -136,7 +165,10 @@ class VectorEnv:
     # --- the loop -----------------------------------------------------------------------------
     def _reset_copy(self, i: int):
         self._steps[i] = 0
-        return flatten(self.envs[i].reset().observation)
+        observation = flatten(self.envs[i].reset().observation)
+        if self._stepper is not None:
+            self._stepper.restart(i, observation)
+        return observation
 
     def reset(self) -> np.ndarray:
         """Starts a new episode in every copy; their first observations (N, d) (or (N,) states)."""
@@ -153,13 +185,9 @@ class VectorEnv:
         shape = (self.num_envs, *self.action_spec().shape)
         if actions.shape != shape:
             raise ValueError(f"actions must have shape {shape} (one row per copy), got {actions.shape}")
-        if self._model is not None:
-            next_observation, reward, terminal = self._model.step(self._observation, actions)
+        if self._stepper is not None:
             self._steps += 1
-            if self._clocked:
-                for i, (env, step) in enumerate(zip(self.envs, self._steps.tolist())):
-                    for column, value in env.task.clock_entries(step).items():
-                        next_observation[i, column] = value
+            next_observation, reward, terminal = self._stepper.step(actions, self._steps)
             truncated = self._steps >= self._step_limit
             terminated = terminal & ~truncated
         else:

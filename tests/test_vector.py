@@ -20,7 +20,8 @@ TASKS = [pytest.param(domain, task, id=f"{domain}-{task}")
          for domain, tasks in suite.task_names().items() for task in tasks]
 EXPECT_BATCHED = {("dcsc_pendulum", "swingup"), ("rotary_pendulum", "swingup"), ("rotary_pendulum", "balance"),
                   ("rotary_pendulum", "track"),
-                  ("spring_arm", "move"), ("spring_arm", "pick_and_place")}
+                  ("spring_arm", "move"), ("spring_arm", "pick_and_place"),
+                  ("walker", "walk"), ("walker", "stand")}
 
 
 def random_actions(spec, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -88,9 +89,28 @@ def test_batched_track_sets_each_copys_reference_at_its_own_step(shape):
     assert len(np.unique(np.abs(references))) == (2 if shape == "step" else 4)   # 0, 0.5 rad; the ramp's steps between
 
 
+@pytest.mark.parametrize("kwargs", [
+    {"observation": "symmetric", "actuation": "learned", "initial_noise": 0.05},
+    {"observation": "symmetric_hips_knees", "actuation": "learned", "extras": False, "support_reward": -2.0},
+    {"observation": "joints", "initial_noise": 0.1, "time_limit": 3.0}])
+def test_batched_walker_equals_separate_environments_over_its_options(kwargs):
+    """The walker's lockstep (full physics states through one rollout, the stance legs per copy)
+    against separate Environments: the role-named observations and actions follow each copy's
+    own stance leg, falls end episodes at different steps, and both legs stand in some copies."""
+    kwargs = {"time_limit": 1.0, **kwargs}
+    vector, resets, terminations, seen = assert_copies_equal_separate_environments(
+        "walker", "walk", kwargs, (3, 11, 12, 5), 60)
+    assert vector.batched and terminations > 0
+    if "stance_is_left" in vector.problem.observation_names:
+        stance = seen[:, :, vector.problem.observation_names.index("stance_is_left")]
+        assert (stance == 1.0).any() and (stance == 0.0).any()
+
+
 def test_batched_mode_checks_and_exclusions():
-    with pytest.raises(ValueError, match="cannot be stepped batched: .*no batched transition model"):
-        VectorEnv("walker", "stand", [0], batched=True)
+    with pytest.raises(ValueError, match="cannot be stepped batched: .*nor a batched transition model"):
+        VectorEnv("goalkeeper", "block_oracle", [0], batched=True)
+    with pytest.raises(ValueError, match="cannot be stepped batched: a discrete MDP"):
+        VectorEnv("gridworld", next(iter(suite.task_names()["gridworld"])), [0], batched=True)
     assert not VectorEnv("dcsc_pendulum", "swingup", [0], batched=False).batched
     with pytest.raises(ValueError, match=r"batched: 'yes' is not allowed; allowed: \['auto', True, False\]"):
         VectorEnv("dcsc_pendulum", "swingup", [0], batched="yes")

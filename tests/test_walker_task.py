@@ -96,13 +96,18 @@ def test_walk_start_is_the_sources_initial_condition_on_the_floor():
 
 def test_stance_rule_of_the_source():
     front_right = (0.0, 0.1)
-    assert walker.stance_after((True, False), front_right, False) is True
-    assert walker.stance_after((False, True), front_right, True) is False
-    assert walker.stance_after((False, False), front_right, True) is True      # memory
-    assert walker.stance_after((False, False), front_right, False) is False
-    assert walker.stance_after((True, True), front_right, True) is False       # the front foot stands
-    assert walker.stance_after((True, True), (0.1, 0.0), False) is True
-    assert walker.stance_after((True, True), (0.0, 0.0005), True) is True      # side by side: kept
+    cases = [((True, False), front_right, False, True),
+             ((False, True), front_right, True, False),
+             ((False, False), front_right, True, True),       # memory
+             ((False, False), front_right, False, False),
+             ((True, True), front_right, True, False),        # the front foot stands
+             ((True, True), (0.1, 0.0), False, True),
+             ((True, True), (0.0, 0.0005), True, True)]       # side by side: kept
+    for touching, ankles, stance, expected in cases:
+        assert bool(walker.stance_after(touching, ankles, stance)) is expected
+    # the rule over rows (the vector env's copies) gives each row's own answer
+    rows = walker.stance_after(*(np.array(column) for column in list(zip(*cases))[:3]))
+    assert rows.tolist() == [case[3] for case in cases]
     assert walker.physical_joint("hip_stance", False) == "hip_right"
     assert walker.physical_joint("knee_swing", False) == "knee_left"
     assert walker.physical_joint("torso", False) == "torso"

@@ -93,6 +93,7 @@ from dm_env import specs
 
 from controllers.walker_gait import fixed_loop_voltages
 from rlbench.suite import base
+from rlbench.suite.batched_physics import BatchedPhysics
 from rlbench.suite.fast_physics import InlineCheckedPhysics
 from rlbench.suite.sharing import physics_for
 from rlbench_models import model_path
@@ -108,6 +109,7 @@ STANCE_TIE = 0.001                # m, ankles closer than this count as side by 
 
 MOTOR_JOINTS = ("shoulder", "hip_left", "hip_right", "knee_left", "knee_right", "ankle_left", "ankle_right")
 ENERGY_JOINTS = ("hip_left", "hip_right", "knee_left", "knee_right")   # the source counts these
+HIPS = ("hip_left", "hip_right")
 _ENERGY_MOTORS = np.array([MOTOR_JOINTS.index(j) for j in ENERGY_JOINTS])   # their places in MOTOR_JOINTS
 SIDES = ("left", "right")
 FOOT_SENSORS = ("toe_left", "heel_left", "toe_right", "heel_right")
@@ -157,11 +159,12 @@ class Motor:
         """Joint torque eta G K i, N m."""
         return self.efficiency * self.gear_ratio * self.torque_constant * self.current(voltage, rate)
 
-    def electrical_energy(self, voltages, rates_start, rates_end, duration: float) -> float:
-        """sum_j max(0, u_j i_j) duration with omega_j the mean of the start and end rates, J."""
+    def electrical_energy(self, voltages, rates_start, rates_end, duration: float) -> np.ndarray:
+        """sum_j max(0, u_j i_j) duration with omega_j the mean of the start and end rates, J;
+        j runs over the last axis (one row per leading index)."""
         voltages = np.asarray(voltages, dtype=np.float64)
         rate = 0.5 * (np.asarray(rates_start, dtype=np.float64) + np.asarray(rates_end, dtype=np.float64))
-        return float(np.sum(np.maximum(0.0, voltages * self.current(voltages, rate))) * duration)
+        return np.sum(np.maximum(0.0, voltages * self.current(voltages, rate)), axis=-1) * duration
 
 
 class Physics(InlineCheckedPhysics):
@@ -230,12 +233,12 @@ class Physics(InlineCheckedPhysics):
 
     def feet_touching(self) -> tuple[bool, bool]:
         """(left, right): whether each foot's toe or heel carries a normal force."""
-        forces = self.foot_forces()
-        return bool(forces[0] > 0 or forces[1] > 0), bool(forces[2] > 0 or forces[3] > 0)
+        left, right = touching(self.foot_forces())
+        return bool(left), bool(right)
 
-    def ankle_x(self, side: str) -> float:
-        """Horizontal position of the `side` ankle axis, m."""
-        return float(self.data.ptr.site_xpos[self._ankle_sites[side], 0])
+    def ankles_x(self) -> np.ndarray:
+        """Horizontal positions of the (left, right) ankle axes, m."""
+        return self.data.ptr.site_xpos[[self._ankle_sites[side] for side in SIDES], 0]
 
     def voltages(self) -> np.ndarray:
         """Voltages applied to the seven motors (MOTOR_JOINTS order) in the current step, V."""
@@ -304,28 +307,63 @@ class RewardWeights:
     support: float = 0.0        # per step with fewer than two feet touching (not a source term)
     fall: float = -125.0        # once, at the fall
 
-    def reward(self, step: StepRecord) -> float:
-        fewer_than_two = not (step.touching[0] and step.touching[1])
-        return (self.time + self.energy * step.energy + self.progress * step.progress
-                + (self.support if fewer_than_two else 0.0) + (self.fall if step.fell else 0.0))
+    def reward(self, energy, progress, both_touching, fell):
+        """The step's reward (numpy-broadcast over copies): energy J, progress m, whether both
+        feet touch, whether it fell."""
+        return (self.time + self.energy * energy + self.progress * progress
+                + np.where(both_touching, 0.0, self.support) + np.where(fell, self.fall, 0.0))
 
 
-def stance_after(touching: tuple[bool, bool], ankle_x: tuple[float, float], stance_is_left: bool) -> bool:
+# The step's rules below are numpy-broadcast over leading copy axes: the Environment applies
+# them to its one state, `WalkerLockstep` to N rows, with the same bits per row.
+
+def touching(forces):
+    """Whether each foot's toe or heel carries a normal force: forces (..., 4) N in FOOT_SENSORS
+    order; returns (..., 2) bools (left, right)."""
+    forces = np.asarray(forces)
+    return (forces.reshape(*forces.shape[:-1], 2, 2) > 0).any(axis=-1)
+
+
+def stance_after(touching, ankle_x, stance_is_left):
     """The source's stance-leg rule (module docstring): one foot down -> its leg; both -> the
     front one; none -> unchanged. Feet side by side (ankles within STANCE_TIE m) keep the
-    current roles (design choice: no role flicker while standing)."""
-    left, right = touching
-    if left != right:
-        return left
-    if not left or abs(ankle_x[0] - ankle_x[1]) <= STANCE_TIE:
-        return stance_is_left
-    return ankle_x[0] > ankle_x[1]
+    current roles (design choice: no role flicker while standing). touching (..., 2) bools and
+    ankle_x (..., 2) m, (left, right); stance_is_left (...); returns (...) bools."""
+    touching, ankle_x = np.asarray(touching), np.asarray(ankle_x)
+    left, right = touching[..., 0], touching[..., 1]
+    side_by_side = np.abs(ankle_x[..., 0] - ankle_x[..., 1]) <= STANCE_TIE
+    both = np.where(side_by_side, stance_is_left, ankle_x[..., 0] > ankle_x[..., 1])
+    return np.where(left != right, left, np.where(left, both, stance_is_left))
 
 
-def has_fallen(torso_angle: float, stance_hip_angle: float, torso_limit: float = FALL_TORSO_ANGLE,
-               stance_limit: float = FALL_STANCE_ANGLE) -> bool:
-    """|torso| > torso_limit or |torso + stance hip| > stance_limit (rad)."""
-    return abs(torso_angle) > torso_limit or abs(torso_angle + stance_hip_angle) > stance_limit
+def footstep_length(ankle_x, stance_is_left):
+    """x(swing ankle) - x(stance ankle), m: ankle_x (..., 2) (left, right), stance_is_left (...)."""
+    ankle_x = np.asarray(ankle_x)
+    return np.where(stance_is_left, ankle_x[..., 1] - ankle_x[..., 0], ankle_x[..., 0] - ankle_x[..., 1])
+
+
+def has_fallen(torso_angle, stance_hip_angle, torso_limit: float = FALL_TORSO_ANGLE,
+               stance_limit: float = FALL_STANCE_ANGLE):
+    """|torso| > torso_limit or |torso + stance hip| > stance_limit (rad); (...) bools."""
+    torso_angle = np.asarray(torso_angle)
+    return (np.abs(torso_angle) > torso_limit) | (np.abs(torso_angle + stance_hip_angle) > stance_limit)
+
+
+def step_outcome(motor: Motor, voltages, rates_start, rates_end, length_start, ankle_x, forces, stance_is_left,
+                 torso_angle, hip_angles):
+    """What a control step did (module docstring), from the energy motors' voltages (..., 4) V
+    and rates at the start and the end (..., 4) rad/s, the footstep length at the start (...) m
+    (under the roles held during the step, `stance_is_left` (...)), and at the end: the ankles'
+    x (..., 2) m, the foot forces (..., 4) N, the torso angle (...) and the hips' angles (..., 2)
+    rad (left, right). Returns (energy J, progress m, touching (..., 2), the stance leg after
+    the step, fell)."""
+    energy = motor.electrical_energy(voltages, rates_start, rates_end, CONTROL_TIMESTEP)
+    progress = footstep_length(ankle_x, stance_is_left) - length_start
+    feet = touching(forces)
+    stance = stance_after(feet, ankle_x, stance_is_left)
+    hip_angles = np.asarray(hip_angles)
+    fell = has_fallen(torso_angle, np.where(stance, hip_angles[..., 0], hip_angles[..., 1]))
+    return energy, progress, feet, stance, fell
 
 
 class Walker(base.Task):
@@ -369,7 +407,6 @@ class Walker(base.Task):
         roles = {s: {n: physical_joint(n, s) for n in OBSERVED_JOINTS[observation] + LEARNED_JOINTS + held}
                  for s in (True, False)}
         self._observed = {s: tuple(roles[s][n] for n in OBSERVED_JOINTS[observation]) for s in roles}
-        self._stance_hip = {s: (roles[s]["hip_stance"],) for s in roles}
         self._held = {s: tuple(roles[s][n] for n in held) for s in roles}
         # Where each action entry (and, for "learned", each held loop's voltage) goes in MOTOR_JOINTS.
         self._action_motor = {s: np.array([MOTOR_JOINTS.index(roles[s][n]) for n in self.action_names()])
@@ -404,14 +441,8 @@ class Walker(base.Task):
             for joint in MOTOR_JOINTS + ("torso",):
                 pose[joint] += self.random.uniform(-self.initial_noise, self.initial_noise)
         physics.set_pose(pose)
-        self.stance_is_left = stance_after(physics.feet_touching(), (physics.ankle_x("left"), physics.ankle_x("right")),
-                                           True)
+        self.stance_is_left = bool(stance_after(touching(physics.foot_forces()), physics.ankles_x(), True))
         self.trial = TrialRecord(start_x=physics.torso_x(), last=StepRecord(touching=physics.feet_touching()))
-
-    def _footstep_length(self, physics: Physics) -> float:
-        """x(swing ankle) - x(stance ankle) under the current roles, m."""
-        stance, swing = ("left", "right") if self.stance_is_left else ("right", "left")
-        return physics.ankle_x(swing) - physics.ankle_x(stance)
 
     def motor_voltages(self, action, physics: Physics) -> np.ndarray:
         """The seven voltages (MOTOR_JOINTS order) of an action, V, clipped to the limit."""
@@ -419,29 +450,32 @@ class Walker(base.Task):
         names = self.action_names()
         if action.shape != (len(names),):
             raise ValueError(f"walker action: expected {len(names)} voltages for {list(names)}, got shape {action.shape}")
-        stance = self.stance_is_left
-        voltages = np.empty(len(MOTOR_JOINTS))
-        voltages[self._action_motor[stance]] = action
+        return self.voltage_rows(action[None], self.stance_is_left, physics.data.ptr.qpos[None], physics)[0]
+
+    def voltage_rows(self, actions: np.ndarray, stance_is_left: bool, qpos: np.ndarray, physics: Physics) -> np.ndarray:
+        """The seven voltages (n, 7) of n actions (n, action size) under one stance leg, at the
+        joint positions qpos (n, nq), V, clipped to the limit."""
+        voltages = np.empty((len(actions), len(MOTOR_JOINTS)))
+        voltages[:, self._action_motor[stance_is_left]] = actions
         if self.actuation == "learned":
-            voltages[self._held_motor[stance]] = fixed_loop_voltages(*physics.angles(self._held[stance]))
+            held = qpos[:, physics._index(0, self._held[stance_is_left])]
+            voltages[:, self._held_motor[stance_is_left]] = fixed_loop_voltages(*held.T).T
         limit = physics.voltage_limit
         return np.minimum(np.maximum(voltages, -limit), limit)  # np.clip's definition, without its dispatch
 
     def before_step(self, action, physics: Physics) -> None:
         physics.data.ctrl[: len(MOTOR_JOINTS)] = self.motor_voltages(action, physics)
         self._start_rates = physics.rates(ENERGY_JOINTS)
-        self._start_length = self._footstep_length(physics)
+        self._start_length = footstep_length(physics.ankles_x(), self.stance_is_left)
 
     def after_step(self, physics: Physics) -> None:
-        voltages = physics.data.ptr.ctrl[_ENERGY_MOTORS]
-        energy = physics.motor.electrical_energy(voltages, self._start_rates, physics.rates(ENERGY_JOINTS),
-                                                   CONTROL_TIMESTEP)
-        progress = self._footstep_length(physics) - self._start_length
-        touching = physics.feet_touching()
-        was_left = self.stance_is_left
-        self.stance_is_left = stance_after(touching, (physics.ankle_x("left"), physics.ankle_x("right")), was_left)
-        fell = has_fallen(physics.torso_angle(), physics.angles(self._stance_hip[self.stance_is_left])[0])
-        step = StepRecord(energy, progress, touching, fell, footstep=self.stance_is_left != was_left)
+        energy, progress, feet, stance, fell = step_outcome(
+            physics.motor, physics.data.ptr.ctrl[_ENERGY_MOTORS], self._start_rates, physics.rates(ENERGY_JOINTS),
+            self._start_length, physics.ankles_x(), physics.foot_forces(), self.stance_is_left, physics.torso_angle(),
+            physics.angles(HIPS))
+        was_left, self.stance_is_left = self.stance_is_left, bool(stance)
+        step = StepRecord(float(energy), float(progress), (bool(feet[0]), bool(feet[1])), bool(fell),
+                          footstep=self.stance_is_left != was_left)
         t = self.trial
         t.energy += energy
         t.progress += progress
@@ -451,21 +485,34 @@ class Walker(base.Task):
         t.last = step
 
     def get_reward(self, physics: Physics) -> float:
-        return self.weights.reward(self.trial.last)
+        step = self.trial.last
+        return float(self.weights.reward(step.energy, step.progress, all(step.touching), step.fell))
 
     def get_termination(self, physics: Physics):
         return 0.0 if self.trial.last.fell else None
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        joints = self._observed[self.stance_is_left]
-        values = np.concatenate([physics.angles(joints), physics.rates(joints)])
-        if self.extras:
-            values = np.concatenate([values, physics.foot_forces(),
-                                     [float(self.stance_is_left), physics.forward_speed(), self.trial.last.energy,
-                                      physics.torso_x() - self.trial.start_x], physics.motor_torques()])
+        data = physics.data.ptr
+        values = self.observation_rows(physics, self.stance_is_left, data.qpos[None], data.qvel[None],
+                                       physics.foot_forces()[None], physics.voltages()[None],
+                                       np.array([self.trial.last.energy]), np.array([self.trial.start_x]))[0]
         # (1,) views of `values` (its rows as a column, as JointStateTask's): fresh each call, so no
         # entry aliases mjData or an earlier observation
         return collections.OrderedDict(zip(self._names, values[:, None]))
+
+    def observation_rows(self, physics: Physics, stance_is_left: bool, qpos, qvel, forces, voltages, energy,
+                         start_x) -> np.ndarray:
+        """Flat observations (n, d) of n states under one stance leg: qpos (n, nq), qvel (n, nv),
+        foot forces (n, 4) N, the seven voltages applied (n, 7) V, the last step's energy (n,) J
+        and each trial's start x (n,) m."""
+        joints = self._observed[stance_is_left]
+        columns = [qpos[:, physics._index(0, joints)], qvel[:, physics._index(1, joints)]]
+        if self.extras:
+            x, speed = physics._addresses["root_x"]
+            columns += [forces, np.full((len(qpos), 1), float(stance_is_left)), qvel[:, [speed]], energy[:, None],
+                        (qpos[:, x] - start_x)[:, None],
+                        physics.motor.torque(voltages, qvel[:, physics._index(1, MOTOR_JOINTS)])]
+        return np.concatenate(columns, axis=1)
 
     # --- rlbench extras -------------------------------------------------------------------------
     def elapsed(self) -> float:
@@ -518,6 +565,80 @@ class Walker(base.Task):
 
     def transition_model(self, physics: Physics):
         return None  # see the module docstring
+
+    def lockstep(self, environments) -> "WalkerLockstep":
+        """`rlbench.vector`'s batched stepper of copies of this task (their Environments)."""
+        return WalkerLockstep(environments)
+
+
+def _by_stance(stance_is_left: np.ndarray):
+    """(stance, rows) for each stance leg some of the rows hold."""
+    for stance in (True, False):
+        rows = np.flatnonzero(stance_is_left == stance)
+        if rows.size:
+            yield stance, rows
+
+
+class WalkerLockstep:
+    """N copies of a walker task stepped at once (`rlbench.vector`'s batched mode): the physics
+    of all copies in one `mujoco.rollout` call on their full physics states
+    (`rlbench.suite.batched_physics`), the task's rules of a step (`voltage_rows`,
+    `step_outcome`, the reward, `observation_rows`) on the rows, and per copy what the task
+    carries between steps: the stance leg, the ankles' x and the trial's start x. Each row equals
+    its copy's own `Environment.step` bit for bit (tests/test_vector.py); the copies'
+    Environments only serve resets.
+    """
+
+    def __init__(self, environments):
+        env = environments[0]
+        self._envs, self._task, self._physics = environments, env.task, env.physics
+        physics = env.physics
+        self.physics = BatchedPhysics(physics.model.ptr,
+                                      control.compute_n_steps(env.control_timestep(), physics.timestep()))
+        n = len(environments)
+        self._states = np.zeros((n, self.physics.state_size))
+        self._stance = np.ones(n, dtype=bool)
+        self._ankle_x = np.zeros((n, 2))
+        self._start_x = np.zeros(n)
+        self._ankle_sites = np.array([physics._ankle_sites[side] for side in SIDES])
+        self._energy_dofs = physics._index(1, ENERGY_JOINTS)
+        self._hips = physics._index(0, HIPS)
+        self._torso = physics._addresses["torso"][0]
+
+    def restart(self, i: int, observation: np.ndarray) -> None:
+        """Copy i starts an episode: its state is read from its Environment, just reset."""
+        env = self._envs[i]
+        self._states[i] = self.physics.state_of(env.physics.data.ptr)
+        self._stance[i] = env.task.stance_is_left
+        self._ankle_x[i] = env.physics.ankles_x()
+        self._start_x[i] = env.task.trial.start_x
+
+    def step(self, actions: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(observations (N, d), rewards (N,), fell (N,)) of one control step of every copy
+        (`steps`, the copies' step counts, are not needed: the task has no clock)."""
+        task, physics, batch = self._task, self._physics, self.physics
+        actions = np.asarray(actions, dtype=np.float64)
+        qpos, qvel = self._states[:, batch.qpos_columns], self._states[:, batch.qvel_columns]
+        voltages = np.empty((len(actions), len(MOTOR_JOINTS)))
+        for stance, rows in _by_stance(self._stance):
+            voltages[rows] = task.voltage_rows(actions[rows], stance, qpos[rows], physics)
+        controls = np.zeros((len(actions), batch.model.nu))
+        controls[:, : len(MOTOR_JOINTS)] = voltages
+        states, sensors = batch.step(self._states, controls)
+        qpos_end, qvel_end = states[:, batch.qpos_columns], states[:, batch.qvel_columns]
+        ankle_x = batch.site_positions(qpos_end, self._ankle_sites)[..., 0]
+        forces = sensors[:, physics._foot_sensor_index]
+        energy, progress, feet, stance_after_step, fell = step_outcome(
+            physics.motor, voltages[:, _ENERGY_MOTORS], qvel[:, self._energy_dofs], qvel_end[:, self._energy_dofs],
+            footstep_length(self._ankle_x, self._stance), ankle_x, forces, self._stance, qpos_end[:, self._torso],
+            qpos_end[:, self._hips])
+        reward = task.weights.reward(energy, progress, feet.all(axis=-1), fell)
+        observation = np.empty((len(actions), len(task.observation_names())))
+        for stance, rows in _by_stance(stance_after_step):
+            observation[rows] = task.observation_rows(physics, stance, qpos_end[rows], qvel_end[rows], forces[rows],
+                                                      voltages[rows], energy[rows], self._start_x[rows])
+        self._states, self._stance, self._ankle_x = states, stance_after_step, ankle_x
+        return observation, reward, fell
 
 
 def _check_choice(key: str, value, allowed) -> None:
