@@ -98,12 +98,23 @@ def test_batched_walker_equals_separate_environments_over_its_options(kwargs):
     against separate Environments: the role-named observations and actions follow each copy's
     own stance leg, falls end episodes at different steps, and both legs stand in some copies."""
     kwargs = {"time_limit": 1.0, **kwargs}
-    vector, resets, terminations, seen = assert_copies_equal_separate_environments(
+    vector, _, terminations, seen = assert_copies_equal_separate_environments(
         "walker", "walk", kwargs, (3, 11, 12, 5), 60)
     assert vector.batched and terminations > 0
     if "stance_is_left" in vector.problem.observation_names:
         stance = seen[:, :, vector.problem.observation_names.index("stance_is_left")]
         assert (stance == 1.0).any() and (stance == 0.0).any()
+
+
+def test_batched_physics_refuses_a_model_whose_step_depends_on_the_warm_start():
+    import mujoco
+
+    from rlbench.suite.batched_physics import BatchedPhysics
+    xml = """<mujoco><option>{flag}</option><worldbody><geom type="plane" size="1 1 .1"/>
+             <body pos="0 0 .1"><freejoint/><geom size=".05"/></body></worldbody></mujoco>"""
+    with pytest.raises(ValueError, match="warm start is enabled"):
+        BatchedPhysics(mujoco.MjModel.from_xml_string(xml.format(flag="")), 1)
+    BatchedPhysics(mujoco.MjModel.from_xml_string(xml.format(flag='<flag warmstart="disable"/>')), 1)
 
 
 def test_batched_mode_checks_and_exclusions():
@@ -154,6 +165,8 @@ def test_bench_measures_the_vector_against_its_rollout():
     assert all(rate > 0 for rate in [*row["vector_per_s"].values(), *row["rollout_per_s"].values()])
     track = bench.task_rates("rotary_pendulum", "track", steps=20, batches=(1, 64))
     assert track["vector_batched"] and set(track["vector_per_s"]) == set(track["rollout_per_s"]) == {1, 64}
+    walker = bench.task_rates("walker", "walk", steps=20, batches=(1, 4))   # batched on full physics states
+    assert walker["vector_batched"] and set(walker["vector_per_s"]) == set(walker["rollout_per_s"]) == {1, 4}
     keeper = bench.task_rates("goalkeeper", "block_oracle", steps=20, batches=(1, 64))
     assert not keeper["vector_batched"] and set(keeper["vector_per_s"]) == {1}   # per copy: N <= PER_COPY_MAX
     assert keeper["rollout_per_s"] == {}                                          # no transition model

@@ -106,7 +106,8 @@ def test_stance_rule_of_the_source():
     for touching, ankles, stance, expected in cases:
         assert bool(walker.stance_after(touching, ankles, stance)) is expected
     # the rule over rows (the vector env's copies) gives each row's own answer
-    rows = walker.stance_after(*(np.array(column) for column in list(zip(*cases))[:3]))
+    touching, ankles, stances, _ = (np.array(column) for column in zip(*cases))
+    rows = walker.stance_after(tuple(touching.T), tuple(ankles.T), stances)
     assert rows.tolist() == [case[3] for case in cases]
     assert walker.physical_joint("hip_stance", False) == "hip_right"
     assert walker.physical_joint("knee_swing", False) == "knee_left"

@@ -4,7 +4,9 @@ Every figure is one control step (a task's control period, with its physics sub-
 - `raw mj_step`: a Python loop of `mujoco.mj_step(model, data, nstep=n_sub)` with random
   controls on the task's own compiled model: the floor any Python wrapper stands on;
 - `mujoco.rollout (batch N)`: the task's batched transition model stepping N states at once
-  (control steps per second summed over the batch);
+  (control steps per second summed over the batch); for a task the vector env batches on full
+  physics states instead (the walker), `mujoco.rollout` alone on N copies of its start state
+  under random controls (`state_rollout_rate`);
 - `rlbench env`: `Environment.step` of the rlbench task (dm_control's machinery plus the task);
 - `rlbench vector (N)`: `rlbench.vector.VectorEnv` with N copies, auto-resets included
   (batched through the transition model where the task allows, else each copy in turn);
@@ -123,6 +125,24 @@ def batched_rate(transition_model, batch: int, repeats: int = 20, seed: int = 0)
     return batch * repeats / (time.perf_counter() - start)
 
 
+def state_rollout_rate(env, batch: int, repeats: int = 20, seed: int = 0) -> float:
+    """Control steps per second of bare `mujoco.rollout` (`rlbench.suite.batched_physics`) on
+    `batch` copies of the Environment's start state (its full physics state after a reset),
+    under uniform random controls in the actuators' ranges held for the control period."""
+    from rlbench.suite.batched_physics import BatchedPhysics
+
+    model = env.physics.model.ptr
+    physics = BatchedPhysics(model, round(env.control_timestep() / model.opt.timestep))
+    env.reset()
+    states = np.tile(physics.state_of(env.physics.data.ptr), (batch, 1))
+    controls = random_controls(model, batch, np.random.default_rng(seed))
+    physics.step(states, controls)  # warm-up (thread pool, buffers)
+    start = time.perf_counter()
+    for _ in range(repeats):
+        physics.step(states, controls)
+    return batch * repeats / (time.perf_counter() - start)
+
+
 def learner_rates() -> dict[str, dict[str, float]]:
     """Updates per second of each learner family's methods (their own bench hooks)."""
     from rlbench.bench.approximate_rates import approximate_update_rates
@@ -195,6 +215,8 @@ def task_rates(domain: str, task: str, steps: int, batches: Sequence[int]) -> di
             row["vector_per_s"][n] = vector_rate(VectorEnv(domain, task, range(n)), steps)
         if model is not None:
             row["rollout_per_s"][n] = batched_rate(model, n, repeats=max(5, steps // n))
+        elif batched:
+            row["rollout_per_s"][n] = state_rollout_rate(env, n, repeats=max(5, steps // n))
     return row
 
 

@@ -74,9 +74,13 @@ Success region: not fallen and, for `walk`, the boom pivot's mean forward speed 
 The batched transition model (`rlbench.suite.transition`) does not fit this task, and
 `transition_model` is None: the reward depends on the next state (foot progress, contacts,
 energy at the mean rate) and on the stance-leg memory (kept when no foot touches), which the
-model's (start state, action) reward hook and (qpos, qvel) state vector do not carry. The
-model itself disables solver warm-start, so a rollout from (qpos, qvel, ctrl) would reproduce
-the Environment's physics exactly; the learners here are model-free.
+model's (start state, action) reward hook and (qpos, qvel) state vector do not carry; the
+learners here are model-free. The vector env batches the task all the same (`lockstep`,
+`WalkerLockstep`): the model disables solver warm-start, so a rollout from the full physics
+state and the controls reproduces the Environment's physics exactly (touch sensors included),
+and the rules of a step above are numpy functions over copies (`step_outcome`,
+`voltage_rows`, `observation_rows`, `RewardWeights.reward`), which the Environment applies to
+its one state and the lockstep to N rows, with each copy's stance leg carried per copy.
 """
 from __future__ import annotations
 
@@ -236,9 +240,15 @@ class Physics(InlineCheckedPhysics):
         left, right = touching(self.foot_forces())
         return bool(left), bool(right)
 
-    def ankles_x(self) -> np.ndarray:
+    def ankles_x(self) -> tuple[float, float]:
         """Horizontal positions of the (left, right) ankle axes, m."""
-        return self.data.ptr.site_xpos[[self._ankle_sites[side] for side in SIDES], 0]
+        xpos, sites = self.data.ptr.site_xpos, self._ankle_sites
+        return float(xpos[sites["left"], 0]), float(xpos[sites["right"], 0])
+
+    def hip_angles(self) -> tuple[float, float]:
+        """Angles of the (left, right) hips, rad."""
+        qpos, addresses = self.data.ptr.qpos, self._addresses
+        return float(qpos[addresses["hip_left"][0]]), float(qpos[addresses["hip_right"][0]])
 
     def voltages(self) -> np.ndarray:
         """Voltages applied to the seven motors (MOTOR_JOINTS order) in the current step, V."""
@@ -311,58 +321,66 @@ class RewardWeights:
         """The step's reward (numpy-broadcast over copies): energy J, progress m, whether both
         feet touch, whether it fell."""
         return (self.time + self.energy * energy + self.progress * progress
-                + np.where(both_touching, 0.0, self.support) + np.where(fell, self.fall, 0.0))
+                + _select(both_touching, 0.0, self.support) + _select(fell, self.fall, 0.0))
 
 
-# The step's rules below are numpy-broadcast over leading copy axes: the Environment applies
-# them to its one state, `WalkerLockstep` to N rows, with the same bits per row.
+# The rules of a step below take one state (Python or numpy scalars: the Environment) or N rows
+# (arrays over the copies: `WalkerLockstep`), with the same bits per row; pairs are (left, right).
+
+def _select(condition, if_true, if_false):
+    """`if_true` where `condition`, else `if_false`: a Python conditional for one state (cheaper
+    than numpy's dispatch), np.where over rows."""
+    if isinstance(condition, (bool, np.bool_)):
+        return if_true if condition else if_false
+    return np.where(condition, if_true, if_false)
+
+
+def _entries(values: np.ndarray, index):
+    """values[..., index] of one state (1-D) or of rows (2-D): the same entries, without the
+    cost of numpy's ellipsis indexing (several microseconds on one state)."""
+    return values.T[index].T
+
 
 def touching(forces):
-    """Whether each foot's toe or heel carries a normal force: forces (..., 4) N in FOOT_SENSORS
-    order; returns (..., 2) bools (left, right)."""
-    forces = np.asarray(forces)
-    return (forces.reshape(*forces.shape[:-1], 2, 2) > 0).any(axis=-1)
+    """(left, right): whether each foot's toe or heel carries a normal force, from the forces
+    (..., 4) N in FOOT_SENSORS order."""
+    toe_left, heel_left, toe_right, heel_right = forces.T
+    return (toe_left > 0) | (heel_left > 0), (toe_right > 0) | (heel_right > 0)
 
 
 def stance_after(touching, ankle_x, stance_is_left):
     """The source's stance-leg rule (module docstring): one foot down -> its leg; both -> the
     front one; none -> unchanged. Feet side by side (ankles within STANCE_TIE m) keep the
-    current roles (design choice: no role flicker while standing). touching (..., 2) bools and
-    ankle_x (..., 2) m, (left, right); stance_is_left (...); returns (...) bools."""
-    touching, ankle_x = np.asarray(touching), np.asarray(ankle_x)
-    left, right = touching[..., 0], touching[..., 1]
-    side_by_side = np.abs(ankle_x[..., 0] - ankle_x[..., 1]) <= STANCE_TIE
-    both = np.where(side_by_side, stance_is_left, ankle_x[..., 0] > ankle_x[..., 1])
-    return np.where(left != right, left, np.where(left, both, stance_is_left))
+    current roles (design choice: no role flicker while standing). touching and ankle_x (m) are
+    (left, right) pairs."""
+    left, right = touching
+    kept = _select(abs(ankle_x[0] - ankle_x[1]) <= STANCE_TIE, stance_is_left, ankle_x[0] > ankle_x[1])
+    return _select(left != right, left, _select(left, kept, stance_is_left))
 
 
 def footstep_length(ankle_x, stance_is_left):
-    """x(swing ankle) - x(stance ankle), m: ankle_x (..., 2) (left, right), stance_is_left (...)."""
-    ankle_x = np.asarray(ankle_x)
-    return np.where(stance_is_left, ankle_x[..., 1] - ankle_x[..., 0], ankle_x[..., 0] - ankle_x[..., 1])
+    """x(swing ankle) - x(stance ankle) under the roles `stance_is_left`, m (ankle_x: (left, right))."""
+    return _select(stance_is_left, ankle_x[1] - ankle_x[0], ankle_x[0] - ankle_x[1])
 
 
 def has_fallen(torso_angle, stance_hip_angle, torso_limit: float = FALL_TORSO_ANGLE,
                stance_limit: float = FALL_STANCE_ANGLE):
-    """|torso| > torso_limit or |torso + stance hip| > stance_limit (rad); (...) bools."""
-    torso_angle = np.asarray(torso_angle)
-    return (np.abs(torso_angle) > torso_limit) | (np.abs(torso_angle + stance_hip_angle) > stance_limit)
+    """|torso| > torso_limit or |torso + stance hip| > stance_limit (rad)."""
+    return (abs(torso_angle) > torso_limit) | (abs(torso_angle + stance_hip_angle) > stance_limit)
 
 
 def step_outcome(motor: Motor, voltages, rates_start, rates_end, length_start, ankle_x, forces, stance_is_left,
                  torso_angle, hip_angles):
     """What a control step did (module docstring), from the energy motors' voltages (..., 4) V
-    and rates at the start and the end (..., 4) rad/s, the footstep length at the start (...) m
-    (under the roles held during the step, `stance_is_left` (...)), and at the end: the ankles'
-    x (..., 2) m, the foot forces (..., 4) N, the torso angle (...) and the hips' angles (..., 2)
-    rad (left, right). Returns (energy J, progress m, touching (..., 2), the stance leg after
-    the step, fell)."""
+    and their rates at the start and the end (..., 4) rad/s, the footstep length at the start m
+    (under the roles held during the step, `stance_is_left`), and at the end: the ankles' x m,
+    the foot forces (..., 4) N, the torso angle and the hips' angles rad (pairs: (left, right)).
+    Returns (energy J, progress m, touching (left, right), the stance leg after the step, fell)."""
     energy = motor.electrical_energy(voltages, rates_start, rates_end, CONTROL_TIMESTEP)
     progress = footstep_length(ankle_x, stance_is_left) - length_start
     feet = touching(forces)
     stance = stance_after(feet, ankle_x, stance_is_left)
-    hip_angles = np.asarray(hip_angles)
-    fell = has_fallen(torso_angle, np.where(stance, hip_angles[..., 0], hip_angles[..., 1]))
+    fell = has_fallen(torso_angle, _select(stance, hip_angles[0], hip_angles[1]))
     return energy, progress, feet, stance, fell
 
 
@@ -441,7 +459,7 @@ class Walker(base.Task):
             for joint in MOTOR_JOINTS + ("torso",):
                 pose[joint] += self.random.uniform(-self.initial_noise, self.initial_noise)
         physics.set_pose(pose)
-        self.stance_is_left = bool(stance_after(touching(physics.foot_forces()), physics.ankles_x(), True))
+        self.stance_is_left = bool(stance_after(physics.feet_touching(), physics.ankles_x(), True))
         self.trial = TrialRecord(start_x=physics.torso_x(), last=StepRecord(touching=physics.feet_touching()))
 
     def motor_voltages(self, action, physics: Physics) -> np.ndarray:
@@ -450,16 +468,16 @@ class Walker(base.Task):
         names = self.action_names()
         if action.shape != (len(names),):
             raise ValueError(f"walker action: expected {len(names)} voltages for {list(names)}, got shape {action.shape}")
-        return self.voltage_rows(action[None], self.stance_is_left, physics.data.ptr.qpos[None], physics)[0]
+        return self.voltage_rows(action, self.stance_is_left, physics.data.ptr.qpos, physics)
 
     def voltage_rows(self, actions: np.ndarray, stance_is_left: bool, qpos: np.ndarray, physics: Physics) -> np.ndarray:
-        """The seven voltages (n, 7) of n actions (n, action size) under one stance leg, at the
-        joint positions qpos (n, nq), V, clipped to the limit."""
-        voltages = np.empty((len(actions), len(MOTOR_JOINTS)))
-        voltages[:, self._action_motor[stance_is_left]] = actions
+        """The seven voltages (..., 7) of actions (..., action size) under one stance leg, at the
+        joint positions qpos (..., nq), V, clipped to the limit (one state, or rows)."""
+        voltages = np.empty(actions.shape[:-1] + (len(MOTOR_JOINTS),))
+        voltages.T[self._action_motor[stance_is_left]] = actions.T
         if self.actuation == "learned":
-            held = qpos[:, physics._index(0, self._held[stance_is_left])]
-            voltages[:, self._held_motor[stance_is_left]] = fixed_loop_voltages(*held.T).T
+            held = _entries(qpos, physics._index(0, self._held[stance_is_left]))
+            voltages.T[self._held_motor[stance_is_left]] = fixed_loop_voltages(*held.T)
         limit = physics.voltage_limit
         return np.minimum(np.maximum(voltages, -limit), limit)  # np.clip's definition, without its dispatch
 
@@ -472,47 +490,47 @@ class Walker(base.Task):
         energy, progress, feet, stance, fell = step_outcome(
             physics.motor, physics.data.ptr.ctrl[_ENERGY_MOTORS], self._start_rates, physics.rates(ENERGY_JOINTS),
             self._start_length, physics.ankles_x(), physics.foot_forces(), self.stance_is_left, physics.torso_angle(),
-            physics.angles(HIPS))
+            physics.hip_angles())
         was_left, self.stance_is_left = self.stance_is_left, bool(stance)
-        step = StepRecord(float(energy), float(progress), (bool(feet[0]), bool(feet[1])), bool(fell),
+        step = StepRecord(float(energy), progress, (bool(feet[0]), bool(feet[1])), bool(fell),
                           footstep=self.stance_is_left != was_left)
         t = self.trial
-        t.energy += energy
-        t.progress += progress
+        t.energy += step.energy
+        t.progress += step.progress
         t.footsteps += int(step.footstep)
         t.steps += 1
-        t.fell = t.fell or fell
+        t.fell = t.fell or step.fell
         t.last = step
 
     def get_reward(self, physics: Physics) -> float:
         step = self.trial.last
-        return float(self.weights.reward(step.energy, step.progress, all(step.touching), step.fell))
+        return self.weights.reward(step.energy, step.progress, step.touching[0] and step.touching[1], step.fell)
 
     def get_termination(self, physics: Physics):
         return 0.0 if self.trial.last.fell else None
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
         data = physics.data.ptr
-        values = self.observation_rows(physics, self.stance_is_left, data.qpos[None], data.qvel[None],
-                                       physics.foot_forces()[None], physics.voltages()[None],
-                                       np.array([self.trial.last.energy]), np.array([self.trial.start_x]))[0]
+        values = self.observation_rows(physics, self.stance_is_left, data.qpos, data.qvel, physics.foot_forces(),
+                                       data.ctrl[: len(MOTOR_JOINTS)], self.trial.last.energy, self.trial.start_x)
         # (1,) views of `values` (its rows as a column, as JointStateTask's): fresh each call, so no
         # entry aliases mjData or an earlier observation
         return collections.OrderedDict(zip(self._names, values[:, None]))
 
     def observation_rows(self, physics: Physics, stance_is_left: bool, qpos, qvel, forces, voltages, energy,
                          start_x) -> np.ndarray:
-        """Flat observations (n, d) of n states under one stance leg: qpos (n, nq), qvel (n, nv),
-        foot forces (n, 4) N, the seven voltages applied (n, 7) V, the last step's energy (n,) J
-        and each trial's start x (n,) m."""
+        """Flat observations (..., d) under one stance leg (one state, or rows): qpos (..., nq),
+        qvel (..., nv), foot forces (..., 4) N, the seven voltages applied (..., 7) V, the last
+        step's energy J and the trial's start x m (scalars, or (n,) for rows)."""
         joints = self._observed[stance_is_left]
-        columns = [qpos[:, physics._index(0, joints)], qvel[:, physics._index(1, joints)]]
+        columns = [_entries(qpos, physics._index(0, joints)), _entries(qvel, physics._index(1, joints))]
         if self.extras:
             x, speed = physics._addresses["root_x"]
-            columns += [forces, np.full((len(qpos), 1), float(stance_is_left)), qvel[:, [speed]], energy[:, None],
-                        (qpos[:, x] - start_x)[:, None],
-                        physics.motor.torque(voltages, qvel[:, physics._index(1, MOTOR_JOINTS)])]
-        return np.concatenate(columns, axis=1)
+            summary = (float(stance_is_left), _entries(qvel, speed), energy, _entries(qpos, x) - start_x)
+            # (4,) of one state's scalars; (n, 4) of rows (numpy's broadcast costs microseconds on one state)
+            summary = np.array(summary) if qpos.ndim == 1 else np.column_stack(np.broadcast_arrays(*summary))
+            columns += [forces, summary, physics.motor.torque(voltages, _entries(qvel, physics._index(1, MOTOR_JOINTS)))]
+        return np.concatenate(columns, axis=-1)
 
     # --- rlbench extras -------------------------------------------------------------------------
     def elapsed(self) -> float:
@@ -566,7 +584,7 @@ class Walker(base.Task):
     def transition_model(self, physics: Physics):
         return None  # see the module docstring
 
-    def lockstep(self, environments) -> "WalkerLockstep":
+    def lockstep(self, environments) -> WalkerLockstep:
         """`rlbench.vector`'s batched stepper of copies of this task (their Environments)."""
         return WalkerLockstep(environments)
 
@@ -630,9 +648,9 @@ class WalkerLockstep:
         forces = sensors[:, physics._foot_sensor_index]
         energy, progress, feet, stance_after_step, fell = step_outcome(
             physics.motor, voltages[:, _ENERGY_MOTORS], qvel[:, self._energy_dofs], qvel_end[:, self._energy_dofs],
-            footstep_length(self._ankle_x, self._stance), ankle_x, forces, self._stance, qpos_end[:, self._torso],
-            qpos_end[:, self._hips])
-        reward = task.weights.reward(energy, progress, feet.all(axis=-1), fell)
+            footstep_length(self._ankle_x.T, self._stance), ankle_x.T, forces, self._stance,
+            qpos_end[:, self._torso], qpos_end[:, self._hips].T)
+        reward = task.weights.reward(energy, progress, feet[0] & feet[1], fell)
         observation = np.empty((len(actions), len(task.observation_names())))
         for stance, rows in _by_stance(stance_after_step):
             observation[rows] = task.observation_rows(physics, stance, qpos_end[rows], qvel_end[rows], forces[rows],
