@@ -22,7 +22,9 @@ Two ways to step, chosen per task (`batched="auto"`):
     `clock_entries(step)`) has them set per copy at that copy's own step count, as each
     copy's `after_step` would.
 - per copy (the fallback): each copy's `Environment.step` in turn. Used for the discrete MDPs
-  and for the goalkeeper (the camera's history, shots launched between steps).
+  and for the goalkeeper: its model keeps the solver's warm start, which `mujoco.rollout`
+  takes in but does not return, and its events are contacts checked between physics steps,
+  which a rollout does not report.
 
 Auto-reset, "same step": when a copy's episode ends (termination, discount 0, or the time limit,
 a truncation with discount 1, as in dm_control where the time limit wins), the step that ended

@@ -117,6 +117,20 @@ def test_batched_physics_refuses_a_model_whose_step_depends_on_the_warm_start():
     BatchedPhysics(mujoco.MjModel.from_xml_string(xml.format(flag='<flag warmstart="disable"/>')), 1)
 
 
+def test_batched_physics_raises_physics_error_on_a_diverged_state():
+    from dm_control.rl import control
+
+    from rlbench.suite.batched_physics import BatchedPhysics
+    env = suite.load("walker", "walk", {"random": 0})
+    env.reset()
+    physics = BatchedPhysics(env.physics.model.ptr, 20)
+    states = np.tile(physics.state_of(env.physics.data.ptr), (2, 1))
+    physics.step(states, np.zeros((2, env.physics.model.nu)))
+    states[1, physics.qvel_columns] = 1e12   # beyond MuJoCo's bound on velocities: it warns and resets
+    with pytest.raises(control.PhysicsError):
+        physics.step(states, np.zeros((2, env.physics.model.nu)))
+
+
 def test_batched_mode_checks_and_exclusions():
     with pytest.raises(ValueError, match="cannot be stepped batched: .*nor a batched transition model"):
         VectorEnv("goalkeeper", "block_oracle", [0], batched=True)

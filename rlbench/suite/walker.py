@@ -318,7 +318,7 @@ class RewardWeights:
     fall: float = -125.0        # once, at the fall
 
     def reward(self, energy, progress, both_touching, fell):
-        """The step's reward (numpy-broadcast over copies): energy J, progress m, whether both
+        """The step's reward, of one state or of rows (below): energy J, progress m, whether both
         feet touch, whether it fell."""
         return (self.time + self.energy * energy + self.progress * progress
                 + _select(both_touching, 0.0, self.support) + _select(fell, self.fall, 0.0))
@@ -604,17 +604,17 @@ class WalkerLockstep:
     `step_outcome`, the reward, `observation_rows`) on the rows, and per copy what the task
     carries between steps: the stance leg, the ankles' x and the trial's start x. Each row equals
     its copy's own `Environment.step` bit for bit (tests/test_vector.py); the copies'
-    Environments only serve resets.
+    Environments only serve resets. `batched_physics`: the `BatchedPhysics` it steps.
     """
 
     def __init__(self, environments):
         env = environments[0]
         self._envs, self._task, self._physics = environments, env.task, env.physics
         physics = env.physics
-        self.physics = BatchedPhysics(physics.model.ptr,
-                                      control.compute_n_steps(env.control_timestep(), physics.timestep()))
+        self.batched_physics = BatchedPhysics(physics.model.ptr,
+                                              control.compute_n_steps(env.control_timestep(), physics.timestep()))
         n = len(environments)
-        self._states = np.zeros((n, self.physics.state_size))
+        self._states = np.zeros((n, self.batched_physics.state_size))
         self._stance = np.ones(n, dtype=bool)
         self._ankle_x = np.zeros((n, 2))
         self._start_x = np.zeros(n)
@@ -626,7 +626,7 @@ class WalkerLockstep:
     def restart(self, i: int, observation: np.ndarray) -> None:
         """Copy i starts an episode: its state is read from its Environment, just reset."""
         env = self._envs[i]
-        self._states[i] = self.physics.state_of(env.physics.data.ptr)
+        self._states[i] = self.batched_physics.state_of(env.physics.data.ptr)
         self._stance[i] = env.task.stance_is_left
         self._ankle_x[i] = env.physics.ankles_x()
         self._start_x[i] = env.task.trial.start_x
@@ -634,7 +634,7 @@ class WalkerLockstep:
     def step(self, actions: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(observations (N, d), rewards (N,), fell (N,)) of one control step of every copy
         (`steps`, the copies' step counts, are not needed: the task has no clock)."""
-        task, physics, batch = self._task, self._physics, self.physics
+        task, physics, batch = self._task, self._physics, self.batched_physics
         actions = np.asarray(actions, dtype=np.float64)
         qpos, qvel = self._states[:, batch.qpos_columns], self._states[:, batch.qvel_columns]
         voltages = np.empty((len(actions), len(MOTOR_JOINTS)))
