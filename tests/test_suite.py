@@ -223,3 +223,63 @@ def test_wrap_angle_range_and_identity_inside():
     assert np.all((wrapped >= -np.pi) & (wrapped < np.pi))
     np.testing.assert_allclose(np.cos(wrapped), np.cos(outside), atol=1e-13)
     np.testing.assert_allclose(np.sin(wrapped), np.sin(outside), atol=1e-13)
+
+
+INLINE_TASKS = [pytest.param(domain, task, id=f"{domain}-{task}") for domain, task in suite.ALL_TASKS
+                if domain != "goalkeeper" or task == "block_oracle"]   # the camera keeper: tests/test_perception.py
+
+
+@pytest.mark.parametrize("domain,task", INLINE_TASKS)
+def test_the_inline_physics_equals_dm_controls_over_steps_and_resets(domain, task):
+    """`fast_physics.InlineCheckedPhysics` runs dm_control's step, forward, set_control, reset,
+    after_reset and reset_context on the raw structs. A copy of the task on dm_control's own
+    methods (the goalkeeper keeps its event-checking step) must give the same observations,
+    rewards, step types and mjData, bit for bit, over random episodes with resets, the actions
+    beyond their bounds (the clip exercised); `joint_state` is the concatenation it stands for."""
+    import types
+
+    from dm_control import mujoco as dm_mujoco
+
+    envs = [suite.load(domain, task, {"random": 4}) for _ in range(2)]
+    methods = ["forward", "set_control", "reset", "after_reset", "reset_context"] + ([] if domain == "goalkeeper" else ["step"])
+    for method in methods:
+        setattr(envs[1].physics, method, types.MethodType(getattr(dm_mujoco.Physics, method), envs[1].physics))
+    rng, spec = np.random.default_rng(1), envs[0].action_spec()
+    flags = [env.physics.model.opt.disableflags for env in envs]
+    timesteps, resets = [env.reset() for env in envs], 0
+    for i in range(300):
+        if timesteps[0].last() or i % 100 == 99:   # also mid-episode: the long episodes reset too
+            timesteps, resets = [env.reset() for env in envs], resets + 1
+        else:
+            action = rng.uniform(1.5 * spec.minimum, 1.5 * spec.maximum)
+            timesteps = [env.step(action) for env in envs]
+        ours, theirs = timesteps
+        assert (ours.reward, ours.discount, ours.step_type) == (theirs.reward, theirs.discount, theirs.step_type)
+        assert flat(ours.observation).tobytes() == flat(theirs.observation).tobytes()
+        data = [env.physics.data.ptr for env in envs]
+        for field in ("time", "qpos", "qvel", "qacc", "act", "ctrl", "qacc_warmstart", "userdata", "sensordata",
+                      "xpos", "actuator_force", "mocap_pos"):
+            assert np.asarray(getattr(data[0], field)).tobytes() == np.asarray(getattr(data[1], field)).tobytes(), field
+        assert envs[0].physics.data.warning.number.tobytes() == envs[1].physics.data.warning.number.tobytes()
+        assert [env.physics.model.opt.disableflags for env in envs] == flags   # actuation enabled again after resets
+    physics = envs[0].physics
+    if hasattr(physics, "joint_state"):
+        d = physics.data.ptr
+        qpos_adr, dof_adr = physics.state_indices
+        expected = np.concatenate([d.qpos[qpos_adr], d.qvel[dof_adr], d.userdata[:getattr(physics, "task_entries", 0)]])
+        assert physics.joint_state().tobytes() == expected.tobytes()
+    assert resets >= 2
+
+
+def test_clip_floats_is_numpys_min_max_bit_for_bit():
+    """`clip_floats` stands for np.minimum(np.maximum(x, low), high) on Python floats: the same
+    value and sign of zero on ties (numpy gives the bound), NaN kept, infinite bounds."""
+    from rlbench.suite.joint_state import clip_floats
+
+    specials = [-np.inf, -3.0, -1.0, -0.0, 0.0, 1e-300, 1.0, 3.0, np.inf, np.nan]
+    bounds = [(-1.0, 1.0), (-0.0, 0.0), (0.0, -0.0), (0.0, 0.0), (-0.0, -0.0), (-np.inf, np.inf), (-3.0, 0.0), (1.0, 1.0)]
+    for low, high in bounds:
+        values = np.array(specials)
+        expected = np.minimum(np.maximum(values, low), high)
+        got = np.array(clip_floats(values.tolist(), [low] * len(values), [high] * len(values)))
+        assert got.tobytes() == expected.tobytes(), (low, high)

@@ -150,12 +150,11 @@ class Physics(InlineCheckedPhysics):
         (legacy: mj_step2 then mj_step1 per step, so positions are current after each), with the
         event check after each. When no event can happen within them (`event_possible`), they
         run in one call, without the checks: the same states, bit for bit."""
-        model, data = self.model.ptr, self.data.ptr
-        step = legacy_step if self.legacy_step else mujoco.mj_step
-        if self.event is None and self.event_possible(nstep * model.opt.timestep):
-            self._checked(self._step_checking_events, step, model, data, nstep)
+        if self.event is None and self.event_possible(nstep * self.mj_option.timestep):
+            step = legacy_step if self.legacy_step else mujoco.mj_step
+            self._checked(self._step_checking_events, step, self.mj_model, self.mj_data, nstep)
         else:
-            self._checked(step, model, data, nstep)
+            super().step(nstep)
 
     def _step_checking_events(self, step, model, data, nstep: int) -> None:
         for _ in range(nstep):
@@ -169,7 +168,7 @@ class Physics(InlineCheckedPhysics):
         the far end or a side of the field, or the disc the keeper's geoms sweep (plus its
         radius). Without a contact with the keeper the ball only rolls and slows down, so this
         never misses an event (tests/test_goalkeeper.py compares with checking every step)."""
-        data, adr, field = self.data.ptr, self._addresses, self.field
+        data, adr, field = self.mj_data, self._addresses, self.field
         x, y = float(data.qpos[adr["ball_qpos"]]), float(data.qpos[adr["ball_qpos"] + 1])
         speed = math.hypot(float(data.qvel[adr["ball_dof"]]), float(data.qvel[adr["ball_dof"] + 1]))
         travel = EVENT_SPEED_FACTOR * speed * duration + EVENT_MARGIN
@@ -179,7 +178,7 @@ class Physics(InlineCheckedPhysics):
         return math.hypot(x - pivot_x, y - pivot_y) - travel <= reach
 
     def _detect_event(self) -> str | None:
-        data, adr = self.data.ptr, self._addresses
+        data, adr = self.mj_data, self._addresses
         ball, arm = adr["ball_geom"], adr["arm_geom"]
         if data.ncon:
             for first, second in data.contact.geom[:data.ncon].tolist():
@@ -197,18 +196,18 @@ class Physics(InlineCheckedPhysics):
     def true_ball_state(self) -> np.ndarray:
         """The ball's true (x, y, vx, vy): centre position on the table (m), velocity (m/s)."""
         adr = self._addresses
-        return np.concatenate([self.data.ptr.qpos[adr["ball_qpos"]:adr["ball_qpos"] + 2],
-                               self.data.ptr.qvel[adr["ball_dof"]:adr["ball_dof"] + 2]])
+        return np.concatenate([self.mj_data.qpos[adr["ball_qpos"]:adr["ball_qpos"] + 2],
+                               self.mj_data.qvel[adr["ball_dof"]:adr["ball_dof"] + 2]])
 
     def ball_radius(self) -> float:
         return self._addresses["ball_radius"]
 
     def keeper_angle(self) -> float:
         """The keeper's true angle, rad (0 straight out of the goal, positive towards +y)."""
-        return float(self.data.ptr.qpos[self._addresses["keeper_qpos"]])
+        return float(self.mj_data.qpos[self._addresses["keeper_qpos"]])
 
     def keeper_velocity(self) -> float:
-        return float(self.data.ptr.qvel[self._addresses["keeper_dof"]])
+        return float(self.mj_data.qvel[self._addresses["keeper_dof"]])
 
     def motor_voltage(self) -> float:
         return float(self.named.data.ctrl["motor"][0])
@@ -361,7 +360,7 @@ class Block(base.Task):
         """The voltage (the one actuator's control), clipped to its range, V."""
         low, high = self._bounds
         self._applied_voltage = min(max(float(np.asarray(action, dtype=np.float64).reshape(-1)[0]), low), high)
-        physics.data.ptr.ctrl[0] = self._applied_voltage
+        physics.mj_data.ctrl[0] = self._applied_voltage
 
     def after_step(self, physics: Physics) -> None:
         self.encoder.read(physics.keeper_angle())

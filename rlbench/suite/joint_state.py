@@ -33,6 +33,18 @@ _PI = float(np.pi)
 _SMALL = 8  # arrays up to this size are range-checked in Python (faster than two numpy reductions)
 
 
+def clip_floats(values: list[float], low: list[float], high: list[float]) -> list[float]:
+    """`np.minimum(np.maximum(values, low), high)` on Python floats, bit for bit: numpy's
+    maximum keeps a NaN and gives the bound on a tie (so +0.0 against a -0.0 bound gives the
+    bound's -0.0), and likewise its minimum."""
+    clipped = []
+    for value, lower, upper in zip(values, low, high):
+        # not max(lower, value) / min(upper, value): those drop a NaN and keep the value on ties
+        value = lower if value <= lower else value  # noqa: FURB136
+        clipped.append(upper if value >= upper else value)  # noqa: FURB136
+    return clipped
+
+
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
     """Angles (rad) mapped to [-pi, pi) (a new array); values already inside are returned
     unchanged, bit for bit."""
@@ -122,11 +134,27 @@ class JointStatePhysics(InlineCheckedPhysics):
         return (np.array_equal(qpos_adr, np.arange(self.model.nq))
                 and np.array_equal(dof_adr, np.arange(self.model.nv)))
 
+    @functools.cached_property
+    def _state_signature(self) -> tuple[int, int] | None:
+        """(mjtState signature, size) with which one `mj_getState` call copies x out of mjData
+        in order: (qpos, qvel), followed by the userdata where a `TaskEntriesInUserdata`
+        physics appends its entries and they are the whole userdata; else None (x gathered)."""
+        entries = getattr(self, "task_entries", 0)
+        if not self._state_is_whole_qpos_qvel or (entries and self.model.ptr.nuserdata != entries):
+            return None
+        signature = mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL
+        if entries:
+            signature |= mujoco.mjtState.mjSTATE_USERDATA
+        return int(signature), mujoco.mj_stateSize(self.model.ptr, int(signature))
+
     def joint_state(self) -> np.ndarray:
         """A fresh copy of x = (angles, rates)."""
-        data = self.data.ptr  # the raw mujoco.MjData: its arrays without dm_control's wrapper
-        if self._state_is_whole_qpos_qvel:
-            return np.concatenate((data.qpos, data.qvel))
+        data = self.mj_data  # the raw mujoco.MjData: its arrays without dm_control's wrapper
+        read = self._state_signature
+        if read is not None:  # one copy in C: qpos, qvel (and what the signature adds) in order
+            state = np.empty(read[1])
+            mujoco.mj_getState(self.mj_model, data, state, read[0])
+            return state
         qpos_adr, dof_adr = self.state_indices
         return np.concatenate((data.qpos[qpos_adr], data.qvel[dof_adr]))
 
@@ -134,7 +162,7 @@ class JointStatePhysics(InlineCheckedPhysics):
         """Writes x into qpos and qvel, then recomputes the derived quantities (poses, sensors,
         and the velocity terms that dm_control's legacy split step reuses with Euler)."""
         qpos_adr, dof_adr = self.state_indices
-        data = self.data.ptr
+        data = self.mj_data
         if self._state_is_whole_qpos_qvel:  # slices of the raw arrays: the same writes, no gather
             data.qpos[:] = state[: len(qpos_adr)]
             data.qvel[:] = state[len(qpos_adr):]
@@ -158,11 +186,11 @@ class JointStatePhysics(InlineCheckedPhysics):
 
     def joint_angle(self, joint: str) -> float:
         """Angle of hinge `joint`, rad (wrapped to [-pi, pi) after every control step)."""
-        return float(self.data.ptr.qpos[self._addresses(joint)[0]])
+        return float(self.mj_data.qpos[self._addresses(joint)[0]])
 
     def joint_velocity(self, joint: str) -> float:
         """Rate of hinge `joint`, rad/s."""
-        return float(self.data.ptr.qvel[self._addresses(joint)[1]])
+        return float(self.mj_data.qvel[self._addresses(joint)[1]])
 
     def motor_voltage(self) -> float:
         """Voltage applied to the motor in the current step, V."""
@@ -229,14 +257,13 @@ class TaskEntriesInUserdata:
     task_entries: int = 0
 
     def joint_state(self) -> np.ndarray:
-        data = self.data.ptr
-        if self._state_is_whole_qpos_qvel:   # one concatenation of the raw arrays
-            return np.concatenate((data.qpos, data.qvel, data.userdata[:self.task_entries]))
-        return np.concatenate([super().joint_state(), data.userdata[:self.task_entries]])
+        if self._state_signature is not None:   # the entries come with qpos and qvel in one copy
+            return super().joint_state()
+        return np.concatenate([super().joint_state(), self.mj_data.userdata[:self.task_entries]])
 
     def set_joint_state(self, state: np.ndarray) -> None:
         joints = len(state) - self.task_entries
-        self.data.userdata[:self.task_entries] = state[joints:]
+        self.mj_data.userdata[:self.task_entries] = state[joints:]
         super().set_joint_state(state[:joints])
 
 
@@ -269,8 +296,9 @@ class JointStateTask(base.Task):
         self._start_state: np.ndarray | None = None
         self._applied_action: np.ndarray | None = None
         self._bounds_key: tuple[bytes, bytes] | None = None
-        self._bounds: tuple[np.ndarray, np.ndarray] | None = None
+        self._bounds: tuple[np.ndarray, np.ndarray, list[float], list[float]] | None = None
         self._names: dict[type, tuple[str, ...]] = {}
+        self._owns: dict[str, bool] = {}
 
     # --- hooks shared with the transition model (vectorised over rows) ---------------------
     def postprocess(self, states: np.ndarray) -> np.ndarray:
@@ -285,8 +313,12 @@ class JointStateTask(base.Task):
 
     def _own(self, hook: str) -> bool:
         """Whether `hook` is JointStateTask's own definition (not a subclass's): the single-state
-        fast paths of the Environment's hooks are exact only for those."""
-        return getattr(type(self), hook) is getattr(JointStateTask, hook)
+        fast paths of the Environment's hooks are exact only for those. (Kept per hook: a
+        task's class does not change.)"""
+        own = self._owns.get(hook)
+        if own is None:
+            own = self._owns[hook] = getattr(type(self), hook) is getattr(JointStateTask, hook)
+        return own
 
     def leaves_unchanged(self, state: list[float]) -> bool:
         """Whether `postprocess` returns the single state `state` (Python floats) bit for bit
@@ -338,17 +370,25 @@ class JointStateTask(base.Task):
         physics.set_joint_state(self.initial_state())
         super().initialize_episode(physics)  # calls after_step: wraps the start state
 
-    def _control_bounds(self, model) -> tuple[np.ndarray, np.ndarray]:
-        """`control_bounds(model)`, recomputed only when the model's control ranges change."""
+    def _control_bounds(self, model) -> tuple[np.ndarray, np.ndarray, list[float], list[float]]:
+        """`control_bounds(model)`, as arrays and as Python floats, recomputed only when the
+        model's control ranges change."""
         key = (model.actuator_ctrlrange.tobytes(), model.actuator_ctrllimited.tobytes())
         if self._bounds_key != key:
-            self._bounds_key, self._bounds = key, control_bounds(model)
+            low, high = control_bounds(model)
+            self._bounds_key, self._bounds = key, (low, high, low.tolist(), high.tolist())
         return self._bounds
 
     def before_step(self, action, physics: JointStatePhysics) -> None:
-        low, high = self._control_bounds(physics.model.ptr)
-        # min(max(.)) is np.clip (NaN passes through both) without its Python-level dispatch.
-        self._applied_action = np.minimum(np.maximum(np.asarray(action, dtype=np.float64), low), high)
+        """The applied action: `action` clipped to the actuators' ranges, min(max(.)) (np.clip,
+        NaN passing through, without its Python-level dispatch); on Python floats for an action
+        of the actuators' shape (`clip_floats`, the same bits)."""
+        low, high, low_floats, high_floats = self._control_bounds(physics.mj_model)
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape == low.shape:
+            self._applied_action = np.array(clip_floats(action.tolist(), low_floats, high_floats))
+        else:
+            self._applied_action = np.minimum(np.maximum(action, low), high)
         self._start_state = physics.joint_state()
         physics.set_control(self._applied_action)
 

@@ -224,7 +224,7 @@ class TrackPhysics(joint_state.TaskEntriesInUserdata, Physics):
 
     def arm_reference(self) -> float:
         """The arm's reference angle r now, rad."""
-        return float(self.data.userdata[0])
+        return float(self.mj_data.userdata[0])
 
 
 class Track(Balance):
@@ -281,13 +281,15 @@ class Track(Balance):
         return np.append(super().initial_state(), self.scheduled_reference(0))
 
     def initialize_episode(self, physics: TrackPhysics) -> None:
-        self.sign = float(self.random.choice([-1.0, 1.0])) if self.random_sign else 1.0
+        # RandomState.choice([-1.0, 1.0]) draws randint(0, 2) and indexes: the same draw, unwrapped
+        self.sign = (-1.0, 1.0)[self.random.randint(0, 2)] if self.random_sign else 1.0
         super().initialize_episode(physics)
 
     def after_step(self, physics: TrackPhysics) -> None:
         super().after_step(physics)
-        for column, value in self.clock_entries(round(physics.data.time / self.control_timestep)).items():
-            physics.data.userdata[column - JOINT_DIM] = value
+        data = physics.mj_data
+        for column, value in self.clock_entries(round(data.time / self.control_timestep)).items():
+            data.userdata[column - JOINT_DIM] = value
 
     def clock_entries(self, step: int) -> dict[int, float]:
         """The state entries (column: value) the schedule sets after control step `step` of the

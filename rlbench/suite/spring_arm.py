@@ -141,11 +141,11 @@ class Physics(joint_state.JointStatePhysics):
         positions = self.__dict__.setdefault("_marker_positions", {})
         if angle not in positions:
             positions[angle] = self.goal_marker_position(angle).tolist()
-        return self.data.ptr.mocap_pos[self._goal_mocap].tolist() == positions[angle]
+        return self.mj_data.mocap_pos[self._goal_mocap].tolist() == positions[angle]
 
     def set_goal_marker(self, angle: float) -> None:
         """Moves the `goal` mocap marker to the gripper's position at `angle` (rendering only)."""
-        self.data.ptr.mocap_pos[self._goal_mocap] = self.goal_marker_position(angle)
+        self.mj_data.mocap_pos[self._goal_mocap] = self.goal_marker_position(angle)
 
 
 class GoalPhysics(joint_state.TaskEntriesInUserdata, Physics):
@@ -156,11 +156,11 @@ class GoalPhysics(joint_state.TaskEntriesInUserdata, Physics):
 
     def target(self) -> float:
         """The current goal angle, rad."""
-        return float(self.data.userdata[0])
+        return float(self.mj_data.userdata[0])
 
     def dwell(self) -> float:
         """Time settled at the current goal so far, s."""
-        return float(self.data.userdata[1])
+        return float(self.mj_data.userdata[1])
 
 
 class _ArmTask(joint_state.JointStateTask):
@@ -206,8 +206,7 @@ class _ArmTask(joint_state.JointStateTask):
         """`reward_batch` of the step's start state and applied action, on Python floats (the
         same subtraction and cost, so the same bits) without numpy's per-call overhead."""
         state = self._start_state.tolist()
-        errors = np.array([state[0] - self.goal_angle(state), state[1]])
-        return -self.cost.single_row(errors, self._applied_action)
+        return -self.cost.of_floats([state[0] - self.goal_angle(state), state[1]], self._applied_action.tolist())
 
     def quadratic_cost(self):
         """None: the reward is quadratic about the goal, not x'Qx (module docstring)."""
@@ -337,7 +336,7 @@ class PickAndPlace(_ArmTask):
             physics.forward()  # the rendered poses follow the (possibly moved) marker
             return
         target, dwell = self.advance_goal_single(state)
-        physics.data.ptr.userdata[:2] = (target, dwell)
+        physics.mj_data.userdata[:2] = (target, dwell)
         if physics.goal_marker_at(target):
             physics.forward_after_step()
         else:
