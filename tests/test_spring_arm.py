@@ -400,11 +400,24 @@ def test_pick_and_place_step_equals_writing_the_postprocessed_state_bit_for_bit(
         u = p.holding_torque(target) + 3.0 * (target - p.arm_angle()) - 0.6 * p.arm_velocity() + push
         u = np.array([u + 0.05 * rng.normal()])
         a, b = fast.step(u), slow.step(u)
-        for name in ("qpos", "qvel", "qacc", "xpos", "mocap_pos", "userdata", "sensordata"):
-            np.testing.assert_array_equal(getattr(fast.physics.data.ptr, name), getattr(slow.physics.data.ptr, name))
+        for name in ("qpos", "qvel", "qacc", "xpos", "mocap_pos", "userdata", "sensordata", "actuator_force"):
+            assert getattr(fast.physics.data.ptr, name).tobytes() == getattr(slow.physics.data.ptr, name).tobytes(), name
         assert a.reward == b.reward and a.last() == b.last()
         flips += p.target() != target
         stops += abs(p.arm_angle()) == 2.0
         if a.last():
             fast.reset(), slow.reset()
     assert flips >= 10 and stops >= 1
+
+
+def test_the_arms_bounds_on_floats_are_postprocess_bit_for_bit():
+    """`bounded_arm` (after_step's end stop and rate saturation on Python floats) against the
+    batched `postprocess` on one row, over the limits, signed zeros, NaN and infinities."""
+    task = suite.load("spring_arm", "pick_and_place", {"random": 0}).task
+    limit, rate = 2.0, 2 * np.pi
+    angles = [-np.inf, -3.0, -limit, np.nextafter(-limit, 0), -0.0, 0.0, 1.0, limit, np.nextafter(limit, 3), 3.0, np.inf, np.nan]
+    rates = [-np.inf, -7.0, -rate, -1.0, -0.0, 0.0, 1.0, rate, 7.0, np.inf, np.nan]
+    for angle in angles:
+        for velocity in rates:
+            expected = task.postprocess(np.array([[angle, velocity, 0.85, 0.0]]))[0, :2]
+            assert np.array(task.bounded_arm(angle, velocity)).tobytes() == expected.tobytes(), (angle, velocity)

@@ -159,8 +159,14 @@ class JointStatePhysics(InlineCheckedPhysics):
         return np.concatenate((data.qpos[qpos_adr], data.qvel[dof_adr]))
 
     def set_joint_state(self, state: np.ndarray) -> None:
-        """Writes x into qpos and qvel, then recomputes the derived quantities (poses, sensors,
-        and the velocity terms that dm_control's legacy split step reuses with Euler)."""
+        """Writes x into qpos and qvel (`write_joint_state`), then recomputes the derived
+        quantities (poses, sensors, and the velocity terms that dm_control's legacy split step
+        reuses with Euler)."""
+        self.write_joint_state(state)
+        self.forward()
+
+    def write_joint_state(self, state: np.ndarray) -> None:
+        """Writes x into qpos and qvel, nothing recomputed (the caller runs `forward`)."""
         qpos_adr, dof_adr = self.state_indices
         data = self.mj_data
         if self._state_is_whole_qpos_qvel:  # slices of the raw arrays: the same writes, no gather
@@ -169,7 +175,6 @@ class JointStatePhysics(InlineCheckedPhysics):
         else:
             data.qpos[qpos_adr] = state[: len(qpos_adr)]
             data.qvel[dof_adr] = state[len(qpos_adr):]
-        self.forward()
 
     @functools.cached_property
     def _joint_addresses(self) -> dict[str, tuple[int, int]]:
@@ -252,7 +257,8 @@ class TaskEntriesInUserdata:
     """Mixin for a `JointStatePhysics` whose state appends `task_entries` entries that the task
     advances (a reference, a target, a dwell time), kept in mjData.userdata[:task_entries]
     (MuJoCo does not integrate them): the physics carries the task's whole observation, and
-    `set_joint_state` restores it. The model must declare `<size nuserdata="..."/>`."""
+    `set_joint_state` (`write_joint_state`) restores it. The model must declare
+    `<size nuserdata="..."/>`."""
 
     task_entries: int = 0
 
@@ -261,10 +267,10 @@ class TaskEntriesInUserdata:
             return super().joint_state()
         return np.concatenate([super().joint_state(), self.mj_data.userdata[:self.task_entries]])
 
-    def set_joint_state(self, state: np.ndarray) -> None:
+    def write_joint_state(self, state: np.ndarray) -> None:
         joints = len(state) - self.task_entries
         self.mj_data.userdata[:self.task_entries] = state[joints:]
-        super().set_joint_state(state[:joints])
+        super().write_joint_state(state[:joints])
 
 
 class JointStateTask(base.Task):

@@ -135,17 +135,21 @@ class Physics(joint_state.JointStatePhysics):
     def _goal_mocap(self) -> int:
         return int(self.model.ptr.body_mocapid[self.model.ptr.body("goal").id])
 
-    def goal_marker_at(self, angle: float) -> bool:
-        """Whether the marker is where `set_goal_marker(angle)` puts it (the positions of the
-        angles already seen are kept)."""
+    def _marker_position(self, angle: float) -> list[float]:
+        """`goal_marker_position(angle)` as Python floats, kept per angle seen (the goals)."""
         positions = self.__dict__.setdefault("_marker_positions", {})
-        if angle not in positions:
-            positions[angle] = self.goal_marker_position(angle).tolist()
-        return self.mj_data.mocap_pos[self._goal_mocap].tolist() == positions[angle]
+        position = positions.get(angle)
+        if position is None:
+            position = positions[angle] = self.goal_marker_position(angle).tolist()
+        return position
+
+    def goal_marker_at(self, angle: float) -> bool:
+        """Whether the marker is where `set_goal_marker(angle)` puts it."""
+        return self.mj_data.mocap_pos[self._goal_mocap].tolist() == self._marker_position(angle)
 
     def set_goal_marker(self, angle: float) -> None:
         """Moves the `goal` mocap marker to the gripper's position at `angle` (rendering only)."""
-        self.mj_data.mocap_pos[self._goal_mocap] = self.goal_marker_position(angle)
+        self.mj_data.mocap_pos[self._goal_mocap] = self._marker_position(angle)
 
 
 class GoalPhysics(joint_state.TaskEntriesInUserdata, Physics):
@@ -189,6 +193,19 @@ class _ArmTask(joint_state.JointStateTask):
         arm = np.column_stack([np.clip(angle, -ANGLE_LIMIT, ANGLE_LIMIT),
                                np.clip(velocity, -VELOCITY_LIMIT, VELOCITY_LIMIT)])
         return np.concatenate([arm, states[:, ARM_DIM:]], axis=1)
+
+    @staticmethod
+    def bounded_arm(angle: float, velocity: float) -> tuple[float, float]:
+        """`postprocess`'s arm entries of one state on Python floats, bit for bit: numpy's
+        minimum and maximum give the bound on ties and keep a NaN, np.clip is their pair
+        (`joint_state.clip_floats`)."""
+        if angle > ANGLE_LIMIT:
+            velocity = 0.0 if velocity >= 0.0 else velocity  # noqa: FURB136 (np.minimum(velocity, 0.0))
+        if angle < -ANGLE_LIMIT:
+            velocity = 0.0 if velocity <= 0.0 else velocity  # noqa: FURB136 (np.maximum(velocity, 0.0))
+        angle, velocity = joint_state.clip_floats([angle, velocity], [-ANGLE_LIMIT, -VELOCITY_LIMIT],
+                                                  [ANGLE_LIMIT, VELOCITY_LIMIT])
+        return angle, velocity
 
     def leaves_unchanged(self, state: list[float]) -> bool:
         """Whether `postprocess` leaves the single state `state` unchanged: the arm within its
@@ -314,8 +331,8 @@ class PickAndPlace(_ArmTask):
         return np.array([-GOAL, 0.0, GOAL, 0.0])
 
     def advance_goal_single(self, state: list[float]) -> tuple[float, float]:
-        """`advance_goal` of one state (alpha, alpha_d, target, dwell) whose arm `postprocess`
-        leaves unchanged, on Python floats: the same operations, so the same bits."""
+        """`advance_goal` of one state (alpha, alpha_d, target, dwell), its arm already bounded
+        (`bounded_arm`), on Python floats: the same operations, so the same bits."""
         angle, velocity, target, dwell = state
         settled_now = abs(angle - target) < SUCCESS_ANGLE and abs(velocity) < SUCCESS_VELOCITY
         dwell = dwell + self.control_timestep if settled_now else 0.0
@@ -325,23 +342,27 @@ class PickAndPlace(_ArmTask):
 
     def after_step(self, physics: GoalPhysics) -> None:
         """`postprocess` applied to the physics (`JointStateTask.after_step`), the goal marker
-        at the target, the derived quantities recomputed. Where the arm needs no bounding the
-        goal advances on Python floats and only the userdata is written; where the marker
-        stays, only the acceleration stage is recomputed (`forward_after_step`): the same
-        bits as writing the whole state and running mj_forward."""
-        state = physics.joint_state().tolist()
-        if not (-ANGLE_LIMIT <= state[0] <= ANGLE_LIMIT and -VELOCITY_LIMIT <= state[1] <= VELOCITY_LIMIT):
-            physics.set_joint_state(self.postprocess(np.array([state]))[0])
-            physics.set_goal_marker(physics.target())
-            physics.forward()  # the rendered poses follow the (possibly moved) marker
-            return
-        target, dwell = self.advance_goal_single(state)
-        physics.mj_data.userdata[:2] = (target, dwell)
-        if physics.goal_marker_at(target):
-            physics.forward_after_step()
+        at the target, the derived quantities recomputed, all on Python floats (`bounded_arm`,
+        `advance_goal_single`). Where the arm needs no bounding only the userdata is written,
+        and where the marker stays too only the acceleration stage is recomputed
+        (`forward_after_step`); else the state and the marker are written and mj_forward runs
+        once: the same bits as writing the whole postprocessed state, moving the marker and
+        running mj_forward (tests/test_spring_arm.py)."""
+        angle, velocity, target, dwell = physics.joint_state().tolist()
+        inside = -ANGLE_LIMIT <= angle <= ANGLE_LIMIT and -VELOCITY_LIMIT <= velocity <= VELOCITY_LIMIT
+        if not inside:
+            angle, velocity = self.bounded_arm(angle, velocity)
+        target, dwell = self.advance_goal_single([angle, velocity, target, dwell])
+        if inside:
+            userdata = physics.mj_data.userdata
+            userdata[0], userdata[1] = target, dwell
+            if physics.goal_marker_at(target):
+                physics.forward_after_step()
+                return
         else:
-            physics.set_goal_marker(target)
-            physics.forward()
+            physics.write_joint_state(np.array([angle, velocity, target, dwell]))
+        physics.set_goal_marker(target)
+        physics.forward()  # the rendered poses follow the (possibly moved) marker
 
     def state_box(self) -> tuple[np.ndarray, np.ndarray]:
         low, high = super().state_box()
