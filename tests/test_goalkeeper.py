@@ -309,3 +309,44 @@ def test_seed_table_reads_block_rates_from_the_sweep_results(tmp_path):
     text = seeds_table({"gk": load_seeds(tmp_path, "gk")})
     assert "| gk | 0 | 100: 0.40, 200: 0.90 | 200 shots |" in text
     assert "| gk | 1 | 100: 0.20, 200: 0.60, 300: 0.88 | not reached |" in text
+
+
+def test_event_detection_scans_the_contacts_only_where_the_keeper_can_reach():
+    """`_detect_event` skips the contact scan while the ball is beyond the keeper's reach; at
+    every physics step of whole episodes (blocks, goals, outs) it must give the event of
+    scanning every contact first, then the ball's position."""
+    env = oracle_env()
+    physics = env.physics
+    physics.event_possible = lambda duration: True        # every physics step checked
+    adr, field = physics._addresses, physics.field
+    detect, seen, outside = physics._detect_event, [], 0
+
+    def full_scan():
+        data = physics.data.ptr
+        for first, second in data.contact.geom[:data.ncon].tolist():
+            if {first, second} == {adr["ball_geom"], adr["arm_geom"]}:
+                return "block"
+        x, y = physics.true_ball_state()[:2]
+        if x < 0.0:
+            return "goal" if abs(y) < field["goal_half_width"] else "out"
+        return "out" if x > field["field_length"] or abs(y) > field["field_half_width"] else None
+
+    def checked():
+        nonlocal outside
+        event = detect()
+        assert event == full_scan()
+        pivot_x, pivot_y, reach = physics._keeper_reach
+        x, y = physics.true_ball_state()[:2]
+        outside += np.hypot(x - pivot_x, y - pivot_y) > reach
+        return event
+
+    physics._detect_event = checked
+    voltages, k = np.random.default_rng(4).uniform(-12, 12, 5000), 0
+    for _ in range(40):
+        env.reset()
+        done = False
+        while not done:
+            done = env.step(voltages[k:k + 1]).last()
+            k += 1
+        seen.append(physics.event)
+    assert set(seen) == {"block", "goal", "out"} and outside > 0

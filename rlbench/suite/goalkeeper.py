@@ -168,23 +168,28 @@ class Physics(InlineCheckedPhysics):
         the far end or a side of the field, or the disc the keeper's geoms sweep (plus its
         radius). Without a contact with the keeper the ball only rolls and slows down, so this
         never misses an event (tests/test_goalkeeper.py compares with checking every step)."""
-        data, adr, field = self.mj_data, self._addresses, self.field
-        x, y = float(data.qpos[adr["ball_qpos"]]), float(data.qpos[adr["ball_qpos"] + 1])
-        speed = math.hypot(float(data.qvel[adr["ball_dof"]]), float(data.qvel[adr["ball_dof"] + 1]))
-        travel = EVENT_SPEED_FACTOR * speed * duration + EVENT_MARGIN
+        x, y, vx, vy = self.true_ball_floats()
+        field = self.field
+        travel = EVENT_SPEED_FACTOR * math.hypot(vx, vy) * duration + EVENT_MARGIN
         if x - travel <= 0.0 or x + travel >= field["field_length"] or abs(y) + travel >= field["field_half_width"]:
             return True
         pivot_x, pivot_y, reach = self._keeper_reach
         return math.hypot(x - pivot_x, y - pivot_y) - travel <= reach
 
     def _detect_event(self) -> str | None:
+        """The event of the current state (module docstring), None if none. The contacts are
+        scanned for the ball on the arm only where the ball is within the keeper's reach
+        (`_keeper_reach`): outside it no keeper geom can touch the ball."""
         data, adr = self.mj_data, self._addresses
-        ball, arm = adr["ball_geom"], adr["arm_geom"]
+        q = adr["ball_qpos"]
+        x, y = data.qpos[q:q + 2].tolist()
         if data.ncon:
-            for first, second in data.contact.geom[:data.ncon].tolist():
-                if (first == ball and second == arm) or (first == arm and second == ball):
-                    return BLOCK
-        x, y = float(data.qpos[adr["ball_qpos"]]), float(data.qpos[adr["ball_qpos"] + 1])
+            pivot_x, pivot_y, reach = self._keeper_reach
+            if math.hypot(x - pivot_x, y - pivot_y) <= reach:
+                ball, arm = adr["ball_geom"], adr["arm_geom"]
+                for first, second in data.contact.geom[:data.ncon].tolist():
+                    if (first == ball and second == arm) or (first == arm and second == ball):
+                        return BLOCK
         field = self.field
         if x < 0.0:
             return GOAL if abs(y) < field["goal_half_width"] else OUT
@@ -195,9 +200,13 @@ class Physics(InlineCheckedPhysics):
     # --- readers -------------------------------------------------------------------------------
     def true_ball_state(self) -> np.ndarray:
         """The ball's true (x, y, vx, vy): centre position on the table (m), velocity (m/s)."""
-        adr = self._addresses
-        return np.concatenate([self.mj_data.qpos[adr["ball_qpos"]:adr["ball_qpos"] + 2],
-                               self.mj_data.qvel[adr["ball_dof"]:adr["ball_dof"] + 2]])
+        return np.array(self.true_ball_floats())
+
+    def true_ball_floats(self) -> list[float]:
+        """`true_ball_state` as Python floats."""
+        adr, data = self._addresses, self.mj_data
+        q, v = adr["ball_qpos"], adr["ball_dof"]
+        return data.qpos[q:q + 2].tolist() + data.qvel[v:v + 2].tolist()
 
     def ball_radius(self) -> float:
         return self._addresses["ball_radius"]
@@ -359,7 +368,7 @@ class Block(base.Task):
     def before_step(self, action, physics: Physics) -> None:
         """The voltage (the one actuator's control), clipped to its range, V."""
         low, high = self._bounds
-        self._applied_voltage = min(max(float(np.asarray(action, dtype=np.float64).reshape(-1)[0]), low), high)
+        self._applied_voltage = min(max(np.asarray(action, dtype=np.float64).item(0), low), high)
         physics.mj_data.ctrl[0] = self._applied_voltage
 
     def after_step(self, physics: Physics) -> None:
@@ -372,13 +381,17 @@ class Block(base.Task):
         return physics.true_ball_state() if self.perception is None else self.perception.estimate()
 
     def get_observation(self, physics: Physics) -> collections.OrderedDict:
-        ball = self.ball_estimate(physics)
-        if self.observation != "state":
-            ball = intercept(ball)
-        if self.observation == "aim":
-            ball[0] = aim_angle(ball[0], self._pivot_distance) - self.encoder.angle
-        values = np.concatenate([ball, [self.encoder.angle, self.encoder.rate]])[:, None]   # fresh, one row each
-        return collections.OrderedDict(zip(self.names, values))
+        encoder = [self.encoder.angle, self.encoder.rate]
+        if self.perception is None and self.observation == "state":   # the oracle's state: one array of floats
+            values = np.array(physics.true_ball_floats() + encoder)
+        else:
+            ball = self.ball_estimate(physics)
+            if self.observation != "state":
+                ball = intercept(ball)
+            if self.observation == "aim":
+                ball[0] = aim_angle(ball[0], self._pivot_distance) - self.encoder.angle
+            values = np.concatenate([ball, encoder])
+        return collections.OrderedDict(zip(self.names, values[:, None]))   # fresh, one row each
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
         """One float64 entry of shape (1,) per name (known before the first reset)."""
