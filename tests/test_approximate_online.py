@@ -438,6 +438,48 @@ def test_online_lspi_approaches_q_star_of_the_chain_as_old_policies_samples_are_
     assert np.abs(lstd_solution(frozen) - q_star)[1:5].max() > 0.3
 
 
+def pendulum_online_lspi(mirror: bool, update_every: int) -> OnlineLSPI:
+    """Online LSPI on the DC pendulum with a small wrapped RBF grid and {-3, 0, 3} V."""
+    params = OnlineLSPIParams(approximator={"kind": "rbf", "centres": [5, 5]},
+                              box={"low": [-np.pi, -15 * np.pi], "high": [np.pi, 15 * np.pi], "periodic": [True, False]},
+                              actions={"kind": "values", "values": [-3.0, 0.0, 3.0]}, update_every=update_every,
+                              mirror=mirror)
+    problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
+    return OnlineLSPI(params, problem, np.random.default_rng(0))
+
+
+def test_mirrored_online_lspi_learns_each_transition_and_its_mirror_image():
+    """mirror: true is the same learner fed every transition followed by (-x, -u, r, -x'): with
+    K = 4 against K = 8 its policy improvements fall on the same samples, so A^-1, b and theta
+    agree; the mirror images are true transitions of the pendulum (odd dynamics, even cost)."""
+    mirrored, plain = pendulum_online_lspi(True, 4), pendulum_online_lspi(False, 8)
+    model = mirrored.problem.model
+    rng = np.random.default_rng(1)
+    states = mirrored.box.uniform(40, rng)
+    actions = mirrored.actions.values[rng.integers(3, size=40)]
+    next_states, rewards, _ = model.step(states, actions)
+    mirror_next, mirror_rewards, _ = model.step(-states, -actions)
+    np.testing.assert_allclose(mirror_next, -next_states, atol=1e-9)     # angles away from the wrap at -pi
+    np.testing.assert_allclose(mirror_rewards, rewards)
+    for x, u, r, x_next in zip(states, actions, rewards, next_states):
+        mirrored.update(Transition(x, u, float(r), x_next, False))
+        plain.update(Transition(x, u, float(r), x_next, False))
+        plain.update(Transition(-x, -u, float(r), -x_next, False))
+    assert mirrored.steps == 40 and plain.steps == 80
+    np.testing.assert_allclose(mirrored.a_inverse, plain.a_inverse, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(mirrored.b, plain.b, rtol=1e-12)
+    np.testing.assert_allclose(mirrored.q.theta, plain.q.theta, rtol=1e-9, atol=1e-9)
+    assert np.abs(mirrored.q.theta).max() > 1.0                        # it did improve the policy
+
+
+def test_mirror_needs_actions_symmetric_about_zero():
+    problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
+    with pytest.raises(ValueError, match="mirror: needs actions symmetric about 0"):
+        controllers.build("online_lspi", {"approximator": {"kind": "rbf", "centres": [3, 3]}, "mirror": True,
+                                          "actions": {"kind": "values", "values": [-3.0, 0.0, 1.5]}},
+                          problem, np.random.default_rng(0))
+
+
 # --- checkpoints -----------------------------------------------------------------------------
 
 def _learners(problem):

@@ -14,6 +14,13 @@ from (ridge I)^-1): O(n^2) numpy work per transition using p's sparsity, and the
 matrix-vector product, so no factorisation ever runs while interacting (on a loaded 2-core
 machine a multi-threaded LAPACK solve can stall for tens of milliseconds). A^-1 is dense,
 (n_features M)^2: for small bases such as the lectures' 11x11 RBFs with 3 actions (363 unknowns).
+
+`mirror: true` learns every transition twice: as it came and as its mirror image
+(-x, -u, r, -x'), each with its own greedy next action. The mirror image is a true transition of
+a system whose dynamics are odd and whose reward is even, f(-x, -u) = -f(x, u) and
+rho(-x, -u) = rho(x, u) (a pendulum about upright with a symmetric cost), so the statistics are
+those of twice the interaction, balanced between the two directions, and Q(-x, -u) and Q(x, u)
+are estimated from the same samples; it needs an action set symmetric about 0.
 """
 from __future__ import annotations
 
@@ -34,12 +41,14 @@ from controllers.schedules import Schedule
 
 class OnlineLSPIParams(ApproximateParams):
     """approximator: the linear basis (11x11 RBFs in the lectures); update_every: transitions
-    between policy improvements (K_theta); ridge: A's initial diagonal; exploration: decaying."""
+    between policy improvements (K_theta); ridge: A's initial diagonal; exploration: decaying;
+    mirror: also learn each transition's mirror image (module docstring)."""
 
     approximator: LinearBasisConfig = RBFConfig(centres=[11, 11])
     update_every: int = Field(10, ge=1)
     ridge: float = Field(1e-3, gt=0.0)
     exploration: Exploration = EpsilonGreedy(epsilon=Schedule(start=1.0, decay=0.99995, per="step"))
+    mirror: bool = False
 
 
 @register("online_lspi")
@@ -57,20 +66,21 @@ class OnlineLSPI(DiscreteQController):
                              f"{unknowns} unknowns exceed the limit of {DENSE_LIMIT}: use a smaller basis")
         self.a_inverse = np.eye(unknowns) / params.ridge
         self.b = np.zeros(unknowns)
+        self.mirrored_action = None                 # with `mirror`: the index of -u_j, per j
+        if params.mirror:
+            self.mirrored_action = self.actions.indices_of(-self.actions.values)
+            if self.actions.discrete or not np.array_equal(self.actions.values[self.mirrored_action], -self.actions.values):
+                raise ValueError(f"mirror: needs actions symmetric about 0, got {self.actions.values.ravel().tolist()}")
 
     def update(self, transition: Transition) -> dict[str, float]:
-        m = len(self.actions)
-        states = np.stack([np.asarray(transition.observation, dtype=np.float64),
-                           np.asarray(transition.next_observation, dtype=np.float64)])
-        features = self.q.basis.features(states)
+        x = np.asarray(transition.observation, dtype=np.float64)
+        x_next = np.asarray(transition.next_observation, dtype=np.float64)
         action = self.actions.index_of(transition.action)
-        next_action = int(np.argmax(features.take([1]).dot(self.q.theta)[0]))
-        rows = features.indices[0] * m + action
-        next_columns = features.indices[1] * m + next_action
-        weights = features.weights[0]
-        next_weights = (0.0 if transition.terminal else self.gamma) * features.weights[1]
-        self._rank_one_update(rows, weights, next_columns, next_weights)
-        np.add.at(self.b, rows, weights * transition.reward)
+        pairs = [(x, action, x_next)]
+        if self.params.mirror:
+            pairs.append((-x, int(self.mirrored_action[action]), -x_next))
+        for state, action_index, next_state in pairs:
+            self._learn(state, action_index, transition.reward, next_state, transition.terminal)
         self.steps += 1
         figures = {}
         if self.steps % self.params.update_every == 0:
@@ -79,6 +89,18 @@ class OnlineLSPI(DiscreteQController):
             self.q.theta = new_theta
             self.check_finite("after a policy improvement")
         return figures
+
+    def _learn(self, state: np.ndarray, action: int, reward: float, next_state: np.ndarray, terminal: bool) -> None:
+        """A^-1 and b after the sample (x, u_action, r, x') with the greedy next action h(x')."""
+        m = len(self.actions)
+        features = self.q.basis.features(np.stack([state, next_state]))
+        next_action = int(np.argmax(features.take([1]).dot(self.q.theta)[0]))
+        rows = features.indices[0] * m + action
+        next_columns = features.indices[1] * m + next_action
+        weights = features.weights[0]
+        next_weights = (0.0 if terminal else self.gamma) * features.weights[1]
+        self._rank_one_update(rows, weights, next_columns, next_weights)
+        np.add.at(self.b, rows, weights * reward)
 
     def _rank_one_update(self, rows, weights, next_columns, next_weights) -> None:
         """A^-1 <- (A + p q')^-1, p = sum weights e_rows, q = p - sum next_weights e_next_columns."""
