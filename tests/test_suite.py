@@ -196,6 +196,28 @@ def test_success_region():
         assert env.task.success(env.physics) is inside
 
 
+def test_dcsc_random_starts_hang_with_the_hanging_probability():
+    """random_start with hanging_probability p: each episode starts hanging with probability p,
+    else uniform over the state box; p = 0 draws the same starts as random_start alone."""
+    def starts(kwargs, episodes):
+        env = suite.load("dcsc_pendulum", "swingup", {"random": 3, "random_start": True, **kwargs})
+        return np.array([flat(env.reset().observation) for _ in range(episodes)])
+
+    hanging = np.array([-np.pi, 0.0])
+    mixed = starts({"hanging_probability": 0.3}, 400)
+    at_hanging = np.all(np.isclose(mixed, hanging), axis=1)
+    assert 90 <= at_hanging.sum() <= 150                                # binomial(400, 0.3): 120 +- 9
+    others = mixed[~at_hanging]
+    assert others[:, 0].min() < -2.5 and others[:, 0].max() > 2.5 and np.abs(others[:, 1]).max() > 40.0
+    np.testing.assert_array_equal(starts({"hanging_probability": 0.0}, 20), starts({}, 20))
+    assert np.all(np.isclose(starts({"hanging_probability": 1.0}, 5), hanging))
+    for bad in (1.5, -0.1, "half", True):
+        with pytest.raises(ValueError, match="hanging_probability must be a number in"):
+            suite.load("dcsc_pendulum", "swingup", {"random_start": True, "hanging_probability": bad})
+    with pytest.raises(ValueError, match="hanging_probability applies to random starts"):
+        suite.load("dcsc_pendulum", "swingup", {"hanging_probability": 0.5})
+
+
 def test_unknown_domain_or_task_is_a_clear_error():
     with pytest.raises(ValueError, match="unknown domain 'cartpole'.*dcsc_pendulum"):
         suite.load("cartpole", "swingup")

@@ -6,11 +6,14 @@ Busoniu et al. (2010) and the ApproxRL toolbox (ipsetup_problem.m). Control: the
 u in [-3, 3] V, held over the control period Ts = 0.005 s.
 
 Task `swingup`: start hanging, alpha = -pi (pi wrapped), alpha_d = 0 (or, with
-`random_start=True`, uniform over the state box [-pi, pi) x [-15 pi, 15 pi)); reward
+`random_start=True`, uniform over the state box [-pi, pi) x [-15 pi, 15 pi), except that with
+`hanging_probability=p` each episode starts hanging with probability p: exploring starts that
+keep visiting the hanging state, like the ApproxRL toolbox's 'randfixed' reset, which starts one
+trial in every `resetper` at its fixed state); reward
 rho(x_k, u_k) = -x_k' diag(5, 0.1) x_k - 1 * u_k^2 on the state at the start of the step and the
 applied voltage; discount 0.98; no termination. Default time limit 3 s (600 steps): design
-choice, the swing-up takes about 1.5 s (the online-LSPI trials of Busoniu et al., ACC 2010, last
-1.5 s) and the rest shows that the controller holds the pendulum up. Success region:
+choice, the swing-up takes about 1.5 s (the trials of the ApproxRL toolbox's online-LSPI demo
+last 1.5 s) and the rest shows that the controller holds the pendulum up. Success region:
 |alpha| < 0.1 rad and |alpha_d| < 1 rad/s (design choice: near upright and nearly still).
 """
 from __future__ import annotations
@@ -49,18 +52,27 @@ class Physics(joint_state.JointStatePhysics):
 class SwingUp(joint_state.JointStateTask):
     """Swing the pendulum up from hanging and keep it upright (see the module docstring)."""
 
-    def __init__(self, random_start: bool = False, random=None):
+    def __init__(self, random_start: bool = False, hanging_probability: float = 0.0, random=None):
         if not isinstance(random_start, bool):
             raise ValueError(f"random_start must be true or false, got {random_start!r}")
+        if isinstance(hanging_probability, bool) or not isinstance(hanging_probability, (int, float)) \
+                or not 0.0 <= hanging_probability <= 1.0:
+            raise ValueError(f"hanging_probability must be a number in [0, 1], got {hanging_probability!r}")
+        if hanging_probability and not random_start:
+            raise ValueError("hanging_probability applies to random starts: set random_start true (without it every episode starts hanging)")
         super().__init__(COST, CONTROL_TIMESTEP, velocity_limit=[VELOCITY_LIMIT],
                          velocity_bound=[VELOCITY_LIMIT], discount=DISCOUNT, random=random)
         self.random_start = random_start
+        self.hanging_probability = float(hanging_probability)
 
     def initial_state(self) -> np.ndarray:
-        if self.random_start:
-            low, high = self.state_box()
-            return self.random.uniform(low, high)
-        return np.array([-np.pi, 0.0])
+        """Hanging at rest, or (random_start) uniform over the state box, hanging with
+        probability `hanging_probability` (one extra draw per episode only when it is > 0)."""
+        hanging = np.array([-np.pi, 0.0])
+        if not self.random_start or (self.hanging_probability and self.random.uniform() < self.hanging_probability):
+            return hanging
+        low, high = self.state_box()
+        return self.random.uniform(low, high)
 
     def success_bounds(self) -> dict[str, tuple[float, float]]:
         return {"pendulum_angle": (-SUCCESS_ANGLE, SUCCESS_ANGLE), "pendulum_velocity": (-SUCCESS_VELOCITY, SUCCESS_VELOCITY)}
@@ -90,9 +102,9 @@ class SwingUp(joint_state.JointStateTask):
 
 @SUITE.add("benchmarking")
 def swingup(time_limit: float = DEFAULT_TIME_LIMIT, random=None, environment_kwargs=None,
-            random_start: bool = False) -> control.Environment:
+            random_start: bool = False, hanging_probability: float = 0.0) -> control.Environment:
     """The DC pendulum swing-up (module docstring). `random`: seed of the start state."""
     physics = joint_state.load_physics(Physics, "dcsc_pendulum")
-    task = SwingUp(random_start=random_start, random=random)
+    task = SwingUp(random_start=random_start, hanging_probability=hanging_probability, random=random)
     return control.Environment(physics, task, time_limit=time_limit, control_timestep=CONTROL_TIMESTEP,
                                **(environment_kwargs or {}))
