@@ -49,6 +49,29 @@ def test_linear_td_step_is_the_gradient_step_and_averages_overlapping_samples():
     np.testing.assert_allclose(nlms.values(state)[0, 1], 0.3 * 2.0)
 
 
+def test_double_q_bootstraps_from_the_target_at_the_action_the_current_parameters_choose():
+    box = Box([0.0], [1.0], [False])
+    basis = TriangularConfig(cores=[2]).build(box)
+    plain, double = LinearQ(basis, 2), LinearQ(basis, 2, double=True)
+    phi, phi_next = basis.features(np.array([[0.0]])), basis.features(np.array([[1.0]]))
+    batch = (phi, np.array([0]), np.array([1.0]), phi_next, np.array([1.0]), 0.5)
+    for q in (plain, double):
+        q.theta[1] = [1.0, 0.0]           # at x' = 1 the current parameters choose action 0
+    # without a target copy both bootstrap from max_j Q(x', j; theta) = 1
+    np.testing.assert_allclose(double.td_errors(*batch), [1.0 + 0.5 * 1.0])
+    np.testing.assert_allclose(plain.td_errors(*batch), [1.0 + 0.5 * 1.0])
+    for q in (plain, double):
+        q.keep_target()
+        q.target_theta[1] = [-2.0, 5.0]   # the target copy's max is action 1's
+    # delta = r + gamma Q(x', j*; theta^-) - Q(x, 0; theta): plain j* = 1 (5), double j* = 0 (-2)
+    np.testing.assert_allclose(plain.td_errors(*batch), [1.0 + 0.5 * 5.0])
+    np.testing.assert_allclose(double.td_errors(*batch), [1.0 + 0.5 * -2.0])
+    # the learner's switch needs the target copy that makes the two estimates differ
+    with pytest.raises(ValueError, match="double_q"):
+        ERQLearningParams(approximator={"kind": "triangular", "cores": [3]}, double_q=True)
+    ERQLearningParams(approximator={"kind": "triangular", "cores": [3]}, double_q=True, target_update_every=100)
+
+
 @pytest.mark.parametrize("normalised", [False, True])
 def test_a_compounded_step_on_n_copies_of_a_sample_is_n_sequential_steps(normalised):
     """overlap "compounded": 10 copies of one sample (between cores, so it shares two MFs; a

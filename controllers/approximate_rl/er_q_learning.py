@@ -10,7 +10,8 @@ replayed ones in one such step: one sparse step per K real transitions instead o
 transition, the per-step numpy overhead shared by K (`overlap: compounded` keeps a crowded
 parameter's step what sequential steps would take). A linear basis' features of the database
 are computed once per stored transition (`replay.FeatureCache`). With `n_step: n` a replayed
-transition's target is its n-step return from the database (`ReplayBuffer.n_step`). With a linear basis
+transition's target is its n-step return from the database (`ReplayBuffer.n_step`); with `double_q` it
+bootstraps from the target parameters at the action the current ones choose. With a linear basis
 (triangular, RBF, tiles) this is approximate Q-learning with ER; with `approximator: {kind:
 network}` and a target network it is DQN (Mnih et al. 2015). `act_batch` and `update_batch`
 take N environment copies in lockstep (`rlbench.vector`): their N new transitions and N x n
@@ -58,7 +59,9 @@ class ERQLearningParams(ApproximateParams):
     steps ("mean" of their proposals, or "compounded" as sequential steps would;
     `controllers.approximate_rl.qfunctions`). n_step: each replayed transition's target sums
     the rewards of up to n stored steps and bootstraps from the state n steps on
-    (`ReplayBuffer.n_step`; 1: the one-step target). huber_delta: the network loss' quadratic region
+    (`ReplayBuffer.n_step`; 1: the one-step target). double_q: bootstrap from the target
+    parameters at the action the current ones choose (double Q-learning; a linear basis with a
+    target copy, `LinearQ`). huber_delta: the network loss' quadratic region
     (scaled reward units).
     inputs: the observation entries (by name) that form the learner's state (default: all; `box`
     and `snapshot_axes` refer to them). teacher: a controller followed in the first training
@@ -77,6 +80,7 @@ class ERQLearningParams(ApproximateParams):
     update_every: int = Field(1, ge=1)
     n_step: int = Field(1, ge=1)
     overlap: Literal["mean", "compounded"] = "mean"
+    double_q: bool = False
     reward_scale: float = Field(1.0, gt=0.0)
     huber_delta: float = Field(1.0, gt=0.0)
     normalised_step: bool = False
@@ -91,6 +95,8 @@ class ERQLearningParams(ApproximateParams):
         if self.overlap != "mean" and isinstance(self.approximator, NetworkConfig):
             raise ValueError("overlap: a network's Adam step has no shared-parameter rule; only linear bases take "
                              f"overlap {self.overlap!r}")
+        if self.double_q and (isinstance(self.approximator, NetworkConfig) or not self.target_update_every):
+            raise ValueError("double_q: needs a linear basis and a target copy (target_update_every >= 1)")
         return self
 
 
@@ -115,7 +121,8 @@ class ERQLearning(Teaching, DiscreteQController):
             self.q = NetworkQ(self.box, m, params.approximator, int(rng.integers(2**31)),
                               scalar_value(params.learning_rate, 0, 0), params.huber_delta)
         else:
-            self.q = LinearQ(params.approximator.build(self.box), m, params.normalised_step, params.overlap)
+            self.q = LinearQ(params.approximator.build(self.box), m, params.normalised_step, params.overlap,
+                             params.double_q)
         if params.target_update_every:
             self.q.keep_target()
         self.buffer = ReplayBuffer(params.buffer_size, self.box.dim)

@@ -3,7 +3,10 @@ approximate Q-learning on a batch of transitions (the torch network's: `network_
 
 For a batch (x_b, j_b, r_b, x'_b, c_b) the TD errors are
     delta_b = r_b + gamma c_b max_j' Q(x'_b, u_j'; theta^-) - Q(x_b, u_j_b; theta),
-theta^- the target parameters (equal to theta unless a target copy is kept).
+theta^- the target parameters (equal to theta unless a target copy is kept). With `double` (double
+Q-learning, van Hasselt, Guez & Silver 2016) the bootstrap is Q(x'_b, u_j*; theta^-) at the action
+j* = argmax_j' Q(x'_b, u_j'; theta) the current parameters choose: the max over noisy estimates
+no longer picks the one most overestimated (without a target copy it is the plain max).
 
 Linear Q: sample b proposes the step alpha w_b delta_b d_b on the parameters of action j_b, with
 d_b = phi(x_b) (the gradient of Q(x_b, u_j_b)) or, with `normalised_step`, d_b = phi(x_b) /
@@ -39,7 +42,7 @@ class LinearQ:
     """Q(x, u_j) = phi(x)' theta[:, j]; theta (n_features, M), optionally a target copy."""
 
     def __init__(self, basis: LinearBasis, n_actions: int, normalised_step: bool = False,
-                 overlap: Literal["mean", "compounded"] = "mean"):
+                 overlap: Literal["mean", "compounded"] = "mean", double: bool = False):
         if overlap not in ("mean", "compounded"):
             raise ValueError(f"overlap: {overlap!r} is not allowed; allowed: 'mean', 'compounded'")
         self.basis = basis
@@ -47,6 +50,7 @@ class LinearQ:
         self.target_theta: np.ndarray | None = None
         self.normalised_step = normalised_step
         self.overlap = overlap
+        self.double = double
         self._changed = np.zeros(0, dtype=np.int64)     # flat indices of theta the last step changed
 
     def values(self, states: np.ndarray) -> np.ndarray:
@@ -71,9 +75,15 @@ class LinearQ:
             self.target_theta[...] = self.theta
 
     def td_errors(self, phi, actions, rewards, phi_next, continues, gamma) -> np.ndarray:
-        bootstrap = self.theta if self.target_theta is None else self.target_theta
         q_taken = np.einsum("bk,bk->b", phi.weights, self.theta[phi.indices, actions[:, None]])
-        return rewards + gamma * continues * phi_next.dot(bootstrap).max(axis=1) - q_taken
+        if self.target_theta is None:
+            best_next = phi_next.dot(self.theta).max(axis=1)
+        elif self.double:
+            chosen = np.argmax(phi_next.dot(self.theta), axis=1)
+            best_next = np.einsum("bk,bk->b", phi_next.weights, self.target_theta[phi_next.indices, chosen[:, None]])
+        else:
+            best_next = phi_next.dot(self.target_theta).max(axis=1)
+        return rewards + gamma * continues * best_next - q_taken
 
     def step(self, states, actions, rewards, next_states, continues, gamma: float, learning_rate: float,
              weights: np.ndarray | None = None) -> np.ndarray:
