@@ -2,9 +2,13 @@ name: rotary_pendulum_swingup_er_q_learning
 description: >-
   The headline learner on the QUBE-Servo 2 Furuta pendulum swing-up: approximate Q-learning with
   experience replay and a target copy of the parameters, on a 4-D triangular fuzzy partition
-  (9x21x9x21 cores) with 5 voltages logarithmically spaced around 0. The low-damping public
-  parameter set; the run delivers the policy of its best evaluation (training.final_policy: best).
-  Results: docs/results_rotary_pendulum.md.
+  (7x15x7x15 cores, logarithmically dense near upright and at rest) with 7 voltages
+  {0, +-1, +-3, +-10} V. Every 16 steps the 16 new transitions and 20 replayed ones for each take
+  one batched gradient TD step (overlap: compounded); each replayed target is its 8-step return
+  (n_step: 8). The learner discounts with gamma 0.995 (the task's reward and success region
+  unchanged; the task's own discount is 0.99); epsilon and alpha decay per episode. The
+  low-damping public parameter set; the run delivers the policy of its best evaluation
+  (training.final_policy: best). Results: docs/results_rotary_pendulum.md.
 seed: 0
 task:
   domain: rotary_pendulum
@@ -13,18 +17,22 @@ task:
 controller:
   name: er_q_learning_approx
   params:
-    approximator: {kind: triangular, cores: [9, 21, 9, 21]}
-    actions: {kind: log, count: 5}
-    learning_rate: 0.2
+    approximator: {kind: triangular, cores: [7, 15, 7, 15], spacing: log}   # 6x14x7x15 = 8 820 MFs (both angles periodic)
+    actions: {kind: values, values: [-10, -3, -1, 0, 1, 3, 10]}            # finer near 0 than 5 log-spaced (+-2.4, +-10 V)
+    gamma: 0.995           # the learner's; the task's reward, discount (0.99) and region are unchanged
+    learning_rate: {start: 0.2, decay: 0.992, per: trial, floor: 0.05}
     normalised_step: true
     replays_per_step: 20
+    update_every: 16
+    overlap: compounded
+    n_step: 8
     target_update_every: 1000
     buffer_size: 100000
-    exploration: {kind: epsilon_greedy, epsilon: 0.1}
+    exploration: {kind: epsilon_greedy, epsilon: {start: 0.1, decay: 0.984, per: trial, floor: 0.01}}
     snapshot_axes: [pendulum_angle, pendulum_velocity]
 training:
   episodes: 600
-  eval_every: 25
+  eval_every: 5
   checkpoint_every: 25
   final_policy: best     # the policy of the best evaluation, judged again on fresh episodes
 evaluation:
