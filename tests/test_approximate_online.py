@@ -255,6 +255,33 @@ def test_a_network_learner_is_not_called_diverged_before_any_reward_gives_a_scal
     assert learner.reward_bound == 1.0
 
 
+def test_double_q_bootstraps_from_the_target_networks_value_of_the_online_networks_choice():
+    """Output layers zeroed to biases: the online network prefers action 0 (Q = 1, 0), the target
+    network values the actions 2 and 7. Double Q-learning bootstraps from the target's value of
+    the online choice (2), plain DQN from the target's max (7)."""
+    import torch
+
+    from controllers.approximate_rl.network_q import NetworkQ
+    from controllers.approximators import NetworkConfig
+    box = Box([0.0, 0.0], [1.0, 1.0], [False, False])
+    state = np.array([[0.3, 0.6]])
+    deltas = {}
+    for double in (False, True):
+        q = NetworkQ(box, 2, NetworkConfig(hidden=[8], dtype="float64"), seed=0, learning_rate=1e-3, double=double)
+        q.keep_target()
+        for net, bias in ((q.net, [1.0, 0.0]), (q.target_net, [2.0, 7.0])):
+            out = net.layers[-1]
+            with torch.no_grad():
+                out.weight.zero_()
+                out.bias.copy_(torch.tensor(bias, dtype=torch.float64))
+        deltas[double] = q.step(state, np.array([0]), np.array([0.5]), state, np.array([1.0]), 0.9, 1e-3)
+    np.testing.assert_allclose(deltas[False], [0.5 + 0.9 * 7.0 - 1.0])
+    np.testing.assert_allclose(deltas[True], [0.5 + 0.9 * 2.0 - 1.0])
+    with pytest.raises(ValueError, match="double_q"):
+        ERQLearningParams(**{**ER_PARAMS, "double_q": True})
+    ERQLearningParams(**{**ER_PARAMS, "approximator": {"kind": "network", "hidden": [8]}, "double_q": True})
+
+
 def test_a_batch_of_n_transitions_is_stored_counted_and_replayed_n_times_over():
     problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
     learner = ERQLearning(ERQLearningParams(**{**ER_PARAMS, "target_update_every": 4}), problem,

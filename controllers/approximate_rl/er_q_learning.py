@@ -59,7 +59,8 @@ class ERQLearningParams(ApproximateParams):
     `controllers.approximate_rl.qfunctions`). n_step: each replayed transition's target sums
     the rewards of up to n stored steps and bootstraps from the state n steps on
     (`ReplayBuffer.n_step`; 1: the one-step target). huber_delta: the network loss' quadratic region
-    (scaled reward units).
+    (scaled reward units). double_q: a network's bootstrap by double Q-learning (the online
+    network picks the next action, the target network values it; `network_q.NetworkQ`).
     inputs: the observation entries (by name) that form the learner's state (default: all; `box`
     and `snapshot_axes` refer to them). teacher: a controller followed in the first training
     episodes (its transitions fill the database), as in `linear_sarsa_lambda`."""
@@ -79,6 +80,7 @@ class ERQLearningParams(ApproximateParams):
     overlap: Literal["mean", "compounded"] = "mean"
     reward_scale: float = Field(1.0, gt=0.0)
     huber_delta: float = Field(1.0, gt=0.0)
+    double_q: bool = False
     normalised_step: bool = False
     inputs: list[str] | None = None
     teacher: TeacherConfig | None = None
@@ -91,6 +93,8 @@ class ERQLearningParams(ApproximateParams):
         if self.overlap != "mean" and isinstance(self.approximator, NetworkConfig):
             raise ValueError("overlap: a network's Adam step has no shared-parameter rule; only linear bases take "
                              f"overlap {self.overlap!r}")
+        if self.double_q and not isinstance(self.approximator, NetworkConfig):
+            raise ValueError("double_q: only a network's Q-function takes double Q-learning's bootstrap")
         return self
 
 
@@ -113,7 +117,8 @@ class ERQLearning(Teaching, DiscreteQController):
             from controllers.approximate_rl.network_q import NetworkQ
 
             self.q = NetworkQ(self.box, m, params.approximator, int(rng.integers(2**31)),
-                              scalar_value(params.learning_rate, 0, 0), params.huber_delta)
+                              scalar_value(params.learning_rate, 0, 0), params.huber_delta,
+                              params.double_q)
         else:
             self.q = LinearQ(params.approximator.build(self.box), m, params.normalised_step, params.overlap)
         if params.target_update_every:

@@ -1,7 +1,10 @@
 """A torch network's Q-function over M discrete actions (DQN, Mnih et al. 2015): one Adam step on
 the mean (importance-weighted) Huber loss of a batch's TD errors
     delta_b = r_b + gamma c_b max_j' Q(x'_b, u_j'; theta^-) - Q(x_b, u_j_b; theta),
-the same interface as `qfunctions.LinearQ`. Its own module, since it loads torch: a learner
+the same interface as `qfunctions.LinearQ`. With `double` the bootstrap is double Q-learning's
+(van Hasselt et al. 2016): the online network picks the next action, the target network values it,
+    delta_b = r_b + gamma c_b Q(x'_b, argmax_j' Q(x'_b, u_j'; theta); theta^-) - Q(x_b, u_j_b; theta),
+which curbs the max operator's overestimation. Its own module, since it loads torch: a learner
 imports it only when its approximator is a network.
 """
 from __future__ import annotations
@@ -21,10 +24,11 @@ class NetworkQ:
     """Q(x, .) = an MLP's outputs, trained by Adam on the Huber loss of TD errors (DQN)."""
 
     def __init__(self, box: Box, n_actions: int, config: NetworkConfig, seed: int, learning_rate: float,
-                 huber_delta: float = 1.0):
+                 huber_delta: float = 1.0, double: bool = False):
         self.net = config.build(box, n_actions, seed)
         self.target_net: QNetwork | None = None
         self.huber_delta = float(huber_delta)
+        self.double = bool(double)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=learning_rate)
 
     def values(self, states: np.ndarray) -> np.ndarray:
@@ -51,7 +55,13 @@ class NetworkQ:
         """One Adam step on the TD errors of the batch; returns them (before the step)."""
         with torch.no_grad():
             bootstrap = self.net if self.target_net is None else self.target_net
-            best_next = bootstrap(bootstrap.encode(next_states)).max(dim=1).values.double().numpy()
+            encoded = bootstrap.encode(next_states)
+            next_values = bootstrap(encoded)
+            if self.double:
+                chosen = self.net(encoded).argmax(dim=1, keepdim=True)
+                best_next = next_values.gather(1, chosen)[:, 0].double().numpy()
+            else:
+                best_next = next_values.max(dim=1).values.double().numpy()
         targets = rewards + gamma * continues * best_next
         return self.regress(states, actions, targets, learning_rate, weights)
 
