@@ -59,10 +59,10 @@ class ERQLearningParams(ApproximateParams):
     steps ("mean" of their proposals, or "compounded" as sequential steps would;
     `controllers.approximate_rl.qfunctions`). n_step: each replayed transition's target sums
     the rewards of up to n stored steps and bootstraps from the state n steps on
-    (`ReplayBuffer.n_step`; 1: the one-step target). double_q: bootstrap from the target
-    parameters at the action the current ones choose (double Q-learning; a linear basis with a
-    target copy, `LinearQ`). huber_delta: the network loss' quadratic region
-    (scaled reward units).
+    (`ReplayBuffer.n_step`; 1: the one-step target). double_q: bootstrap by double Q-learning,
+    the target copy's value at the action the current parameters choose (a linear basis,
+    `LinearQ`, or a network, `network_q.NetworkQ`); needs a target copy. huber_delta: the
+    network loss' quadratic region (scaled reward units).
     inputs: the observation entries (by name) that form the learner's state (default: all; `box`
     and `snapshot_axes` refer to them). teacher: a controller followed in the first training
     episodes (its transitions fill the database), as in `linear_sarsa_lambda`."""
@@ -95,8 +95,8 @@ class ERQLearningParams(ApproximateParams):
         if self.overlap != "mean" and isinstance(self.approximator, NetworkConfig):
             raise ValueError("overlap: a network's Adam step has no shared-parameter rule; only linear bases take "
                              f"overlap {self.overlap!r}")
-        if self.double_q and (isinstance(self.approximator, NetworkConfig) or not self.target_update_every):
-            raise ValueError("double_q: needs a linear basis and a target copy (target_update_every >= 1)")
+        if self.double_q and not self.target_update_every:
+            raise ValueError("double_q: needs a target copy (target_update_every >= 1)")
         return self
 
 
@@ -119,7 +119,8 @@ class ERQLearning(Teaching, DiscreteQController):
             from controllers.approximate_rl.network_q import NetworkQ
 
             self.q = NetworkQ(self.box, m, params.approximator, int(rng.integers(2**31)),
-                              scalar_value(params.learning_rate, 0, 0), params.huber_delta)
+                              scalar_value(params.learning_rate, 0, 0), params.huber_delta,
+                              params.double_q)
         else:
             self.q = LinearQ(params.approximator.build(self.box), m, params.normalised_step, params.overlap,
                              params.double_q)
