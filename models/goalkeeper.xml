@@ -61,6 +61,10 @@
 
   Integrator: implicitfast, timestep 0.002 s = Ts / 10 (Ts = 0.02 s); a 3 m/s ball moves
   6 mm per physics step, less than the arm's 16 mm thickness, so contacts are never skipped.
+  The solver's warm start is off, so that a step depends on the state and the voltage alone:
+  N copies then step together through `mujoco.rollout` (rlbench.vector) exactly as each
+  Environment steps. Against a warm-started solver the rolling ball's velocity differs by
+  at most ~1e-3 m/s over a shot, which moves no camera measurement by a pixel.
 -->
 <mujoco model="goalkeeper">
   <include file="common/visual.xml"/>
@@ -73,7 +77,9 @@
   </visual>
 
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic" gravity="0 0 -9.81"/>
+  <option timestep="0.002" integrator="implicitfast" cone="elliptic" gravity="0 0 -9.81">
+    <flag warmstart="disable"/>
+  </option>
 
   <custom>
     <numeric name="motor_torque_constant" data="0.08"/>  <!-- K, N m/A at the output shaft -->
@@ -150,5 +156,7 @@
     <jointpos name="keeper_angle" joint="keeper"/>
     <jointvel name="keeper_velocity" joint="keeper"/>
     <actuatorfrc name="motor_torque" actuator="motor"/>
+    <!-- 1 while the ball touches the arm (a position-stage sensor: the task's "block" event) -->
+    <contact name="ball_on_arm" geom1="ball" geom2="arm" data="found"/>
   </sensor>
 </mujoco>

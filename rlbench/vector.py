@@ -14,17 +14,18 @@ Two ways to step, chosen per task (`batched="auto"`):
   batch. The copies' own Environments then only serve resets: their physics is not advanced
   between resets (read states from the `VectorStep`s). A lockstep stepper does the stepping
   (`restart(i, observation)` after copy i's reset, `step(actions, steps)` for all copies):
-  - a task's own, from its hook `lockstep(environments)` (the walker: full physics states,
-    stance legs and foot positions carried per copy, `rlbench.suite.walker.WalkerLockstep`);
+  - a task's own, from its hook `lockstep(environments)`: the walker (full physics states,
+    stance legs and foot positions carried per copy, `rlbench.suite.walker.WalkerLockstep`)
+    and the goalkeeper (full physics states, its events found on the rollout's sub-step
+    states, each copy's camera pipeline and its history carried by the copy's own task,
+    `rlbench.suite.goalkeeper.GoalkeeperLockstep`);
   - otherwise, where the task has a batched transition model that is exact over its
     observation (`rlbench.suite.transition`), `TransitionLockstep`: the observations are the
     states. A task whose state entries follow the clock (the track's reference schedule: its
     `clock_entries(step)`) has them set per copy at that copy's own step count, as each
     copy's `after_step` would.
-- per copy (the fallback): each copy's `Environment.step` in turn. Used for the discrete MDPs
-  and for the goalkeeper: its model keeps the solver's warm start, which `mujoco.rollout`
-  takes in but does not return, and its events are contacts checked between physics steps,
-  which a rollout does not report.
+- per copy (the fallback): each copy's `Environment.step` in turn. Used for the discrete MDPs,
+  and for a task with neither a lockstep hook nor a batched transition model.
 
 Auto-reset, "same step": when a copy's episode ends (termination, discount 0, or the time limit,
 a truncation with discount 1, as in dm_control where the time limit wins), the step that ended

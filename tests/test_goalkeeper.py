@@ -311,20 +311,21 @@ def test_seed_table_reads_block_rates_from_the_sweep_results(tmp_path):
     assert "| gk | 1 | 100: 0.20, 200: 0.60, 300: 0.88 | not reached |" in text
 
 
-def test_event_detection_scans_the_contacts_only_where_the_keeper_can_reach():
-    """`_detect_event` skips the contact scan while the ball is beyond the keeper's reach; at
-    every physics step of whole episodes (blocks, goals, outs) it must give the event of
-    scanning every contact first, then the ball's position."""
+def test_event_detection_equals_scanning_every_contact():
+    """`_detect_event` reads the contact sensor `ball_on_arm`, and only while the ball is within
+    the keeper's reach; at every physics step of whole episodes (blocks, goals, outs) it must
+    give the event of scanning every contact first, then the ball's position."""
     env = oracle_env()
     physics = env.physics
     physics.event_possible = lambda duration: True        # every physics step checked
-    adr, field = physics._addresses, physics.field
+    field = physics.field
+    pair = {physics.model.ptr.geom("ball").id, physics.model.ptr.geom("arm").id}
     detect, seen, outside = physics._detect_event, [], 0
 
     def full_scan():
         data = physics.data.ptr
         for first, second in data.contact.geom[:data.ncon].tolist():
-            if {first, second} == {adr["ball_geom"], adr["arm_geom"]}:
+            if {first, second} == pair:
                 return "block"
         x, y = physics.true_ball_state()[:2]
         if x < 0.0:

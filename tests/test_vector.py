@@ -21,7 +21,7 @@ TASKS = [pytest.param(domain, task, id=f"{domain}-{task}")
 EXPECT_BATCHED = {("dcsc_pendulum", "swingup"), ("rotary_pendulum", "swingup"), ("rotary_pendulum", "balance"),
                   ("rotary_pendulum", "track"),
                   ("spring_arm", "move"), ("spring_arm", "pick_and_place"),
-                  ("walker", "walk"), ("walker", "stand")}
+                  ("walker", "walk"), ("walker", "stand"), ("goalkeeper", "block"), ("goalkeeper", "block_oracle")}
 
 
 def random_actions(spec, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -31,10 +31,11 @@ def random_actions(spec, rng: np.random.Generator, n: int) -> np.ndarray:
     return rng.uniform(1.25 * spec.minimum, 1.25 * spec.maximum, size=(n, *spec.shape))
 
 
-def assert_copies_equal_separate_environments(domain, task, kwargs, seeds, steps, hard=False):
+def assert_copies_equal_separate_environments(domain, task, kwargs, seeds, steps, hard=False, final_rewards=None):
     """Steps a VectorEnv and separate Environments with the same seeds under the same random
     actions (`hard`: the action spec's maximum), asserting every observation, reward and flag
-    equal, bit for bit; returns (the VectorEnv, resets, terminations, the next observations)."""
+    equal, bit for bit; returns (the VectorEnv, resets, terminations, the next observations).
+    `final_rewards`: a list that gets the reward of every terminating step."""
     vector = VectorEnv(domain, task, seeds, task_kwargs=kwargs)
     separate = [suite.load(domain, task, {**kwargs, "random": seed}) for seed in seeds]
     observations = vector.reset()
@@ -60,6 +61,8 @@ def assert_copies_equal_separate_environments(domain, task, kwargs, seeds, steps
                 np.testing.assert_array_equal(step.observation[i], step.next_observation[i])
         resets += int(step.done.sum())
         terminations += int(step.terminated.sum())
+        if final_rewards is not None:
+            final_rewards += step.reward[step.terminated].tolist()
         seen.append(step.next_observation)
     return vector, resets, terminations, np.array(seen)
 
@@ -106,6 +109,21 @@ def test_batched_walker_equals_separate_environments_over_its_options(kwargs):
         assert (stance == 1.0).any() and (stance == 0.0).any()
 
 
+@pytest.mark.parametrize("task,kwargs,steps", [("block_oracle", {}, 400), ("block", {"perception": "projected"}, 400),
+                                               ("block", {}, 150)])
+def test_batched_goalkeeper_equals_separate_environments_through_its_events(task, kwargs, steps):
+    """Blocks (+1), goals (-1) and balls out (0, less the effort), found on the rollout's
+    sub-step states: every copy's events, rewards and camera estimates equal its own
+    Environment's."""
+    rewards = []
+    vector, _, _, _ = assert_copies_equal_separate_environments("goalkeeper", task, kwargs, (3, 11, 12, 5), steps,
+                                                                final_rewards=rewards)
+    assert vector.batched
+    rewards = np.array(rewards)
+    kinds = [(rewards > 0.5).sum(), (rewards < -0.5).sum(), (np.abs(rewards) < 0.5).sum()]
+    assert min(kinds) >= (1 if steps < 400 else 3), kinds
+
+
 def test_batched_physics_refuses_a_model_whose_step_depends_on_the_warm_start():
     import mujoco
 
@@ -131,9 +149,14 @@ def test_batched_physics_raises_physics_error_on_a_diverged_state():
         physics.step(states, np.zeros((2, env.physics.model.nu)))
 
 
-def test_batched_mode_checks_and_exclusions():
+def test_batched_mode_checks_and_exclusions(monkeypatch):
+    from rlbench.suite import goalkeeper
+
+    monkeypatch.delattr(goalkeeper.Block, "lockstep")   # a task with neither way to batch it
     with pytest.raises(ValueError, match="cannot be stepped batched: .*nor a batched transition model"):
         VectorEnv("goalkeeper", "block_oracle", [0], batched=True)
+    assert not VectorEnv("goalkeeper", "block_oracle", [0]).batched   # "auto": per copy
+    monkeypatch.undo()
     with pytest.raises(ValueError, match="cannot be stepped batched: a discrete MDP"):
         VectorEnv("gridworld", next(iter(suite.task_names()["gridworld"])), [0], batched=True)
     assert not VectorEnv("dcsc_pendulum", "swingup", [0], batched=False).batched
@@ -181,9 +204,9 @@ def test_bench_measures_the_vector_against_its_rollout():
     assert track["vector_batched"] and set(track["vector_per_s"]) == set(track["rollout_per_s"]) == {1, 64}
     walker = bench.task_rates("walker", "walk", steps=20, batches=(1, 4))   # batched on full physics states
     assert walker["vector_batched"] and set(walker["vector_per_s"]) == set(walker["rollout_per_s"]) == {1, 4}
-    keeper = bench.task_rates("goalkeeper", "block_oracle", steps=20, batches=(1, 64))
-    assert not keeper["vector_batched"] and set(keeper["vector_per_s"]) == {1}   # per copy: N <= PER_COPY_MAX
-    assert keeper["rollout_per_s"] == {}                                          # no transition model
+    keeper = bench.task_rates("goalkeeper", "block_oracle", steps=20, batches=(1, 4))   # full physics states too
+    assert keeper["vector_batched"] and set(keeper["vector_per_s"]) == set(keeper["rollout_per_s"]) == {1, 4}
+    per_copy = {**keeper, "vector_batched": False, "rollout_per_s": {}, "vector_per_s": {1: 1e3}}
     assert np.isfinite(row["wrapper_cpu_us"])
     # the bare loop drives the model's actuators, which need not match the action spec (the walker)
     walker = suite.load("walker", "walk", {"random": 0})
@@ -196,7 +219,7 @@ def test_bench_measures_the_vector_against_its_rollout():
     table = bench.format_table({"references": {"dm_control pendulum/swingup": pendulum, "dm_control walker/walk": dm_walker},
                                 "batches": [1, 64], "peak_rss_mb": 1.0,
                                 "tasks": {"dcsc_pendulum/swingup": row, "rotary_pendulum/track": track,
-                                          "goalkeeper/block_oracle": keeper, "walker/walk": walker_row}})
+                                          "goalkeeper/block_oracle": per_copy, "walker/walk": walker_row}})
     assert "| rotary_pendulum/track | batched |" in table and "| goalkeeper/block_oracle | per copy |" in table
     # each task against its closest dm_control task: the pendulums against the pendulum, the walker the walker
     assert row["reference"] == track["reference"] == "dm_control pendulum/swingup"

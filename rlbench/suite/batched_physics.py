@@ -12,10 +12,12 @@ threads share the rows. From the same full state and controls this is each copy'
   position and velocity stages `mj_step1` computed at the end of the previous one; they equal
   `mj_step`'s own while nothing but the controls is written between steps.
 
-The sensor values a rollout returns are those computed during the period's last sub-step,
-which are the values an Environment's mjData holds after its step for the acceleration-stage
-sensors (touch, force); position-stage quantities of the end state (site poses) come from
-`site_positions`, MuJoCo's forward kinematics of each row.
+The sensor values a rollout returns for a sub-step are those computed during it, at the
+state it starts from: for the last sub-step, the values an Environment's mjData holds after its
+step for the acceleration-stage sensors (touch, force). A position-stage sensor of a sub-step's
+end state is therefore in the next sub-step's values (`trajectory`); position-stage quantities
+of the end state (site poses) come from `site_positions`, MuJoCo's forward kinematics of each
+row.
 """
 from __future__ import annotations
 
@@ -74,14 +76,21 @@ class BatchedPhysics:
 
     def step(self, states: np.ndarray, controls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(end states (N, state_size), sensor values of the last sub-step (N, nsensordata)) of N
-        rows under controls (N, nu) held for the `n_sub_steps`. Raises dm_control's
-        `PhysicsError` if MuJoCo flags an invalid state (it would otherwise silently reset it)."""
+        rows under controls (N, nu) held for the `n_sub_steps` (`trajectory`'s last sub-step)."""
+        trajectory, sensordata = self.trajectory(states, controls)
+        return trajectory[:, -1], sensordata[:, -1]
+
+    def trajectory(self, states: np.ndarray, controls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the state after each sub-step (N, n_sub_steps, state_size), the sensor values computed
+        during each (N, n_sub_steps, nsensordata)) of N rows under controls (N, nu) held for the
+        `n_sub_steps`. Raises dm_control's `PhysicsError` if MuJoCo flags an invalid state (it
+        would otherwise silently reset it)."""
         held = np.repeat(np.asarray(controls, dtype=np.float64)[:, None, :], self.n_sub_steps, axis=1)
         warnings_before = self._warning_count()
         trajectory, sensordata = self._rollout.rollout(self.model, self._datas, states, held)
         if self._warning_count() > warnings_before:
             raise control.PhysicsError("MuJoCo flagged an invalid state in the batched step")
-        return trajectory[:, -1], sensordata[:, -1]
+        return trajectory, sensordata
 
     def site_positions(self, qpos: np.ndarray, sites: np.ndarray) -> np.ndarray:
         """World positions (N, len(sites), 3) of the sites at each row's qpos (N, nq): MuJoCo's

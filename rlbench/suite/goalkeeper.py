@@ -67,6 +67,8 @@ from dm_control.utils import containers
 from dm_env import specs
 
 from controllers.goalkeeper_geometric import crossing_point
+from rlbench.problem import flatten
+from rlbench.suite.batched_physics import STATE_SPEC, BatchedPhysics
 from rlbench.suite.fast_physics import InlineCheckedPhysics, legacy_step
 from rlbench.suite.perception import MODES, BallPerception, PerceptionConfig
 from rlbench.suite import base
@@ -90,6 +92,7 @@ EVENT_MARGIN = 0.005         # m, ... plus this
 PRIOR_STD = np.array([0.05, 0.2, 0.6, 0.4])   # filter prior std of (x, y, vx, vy), m and m/s
 
 BLOCK, GOAL, OUT = "block", "goal", "out"
+EVENT_REWARDS = {BLOCK: BLOCK_REWARD, GOAL: GOAL_REWARD}   # OUT, and no event, pay 0
 KEEPER_NAMES = ("keeper_angle", "keeper_velocity")
 OBSERVATIONS = {   # the `observation` option: the ball part of the observation, then the encoder's
     "state": ("ball_x", "ball_y", "ball_vx", "ball_vy") + KEEPER_NAMES,
@@ -116,7 +119,7 @@ class Physics(InlineCheckedPhysics):
     def _addresses(self) -> dict[str, float]:
         model = self.model.ptr
         ball_joint, keeper_joint = model.joint("ball"), model.joint("keeper")
-        return {"ball_geom": model.geom("ball").id, "arm_geom": model.geom("arm").id,
+        return {"ball_on_arm": int(model.sensor("ball_on_arm").adr[0]),
                 "ball_qpos": int(ball_joint.qposadr[0]), "ball_dof": int(ball_joint.dofadr[0]),
                 "keeper_qpos": int(keeper_joint.qposadr[0]), "keeper_dof": int(keeper_joint.dofadr[0]),
                 "ball_radius": float(model.geom("ball").size[0])}
@@ -163,39 +166,16 @@ class Physics(InlineCheckedPhysics):
                 self.event = self._detect_event()
 
     def event_possible(self, duration: float) -> bool:
-        """Whether an event could happen within `duration` s: whether the ball, moving at up to
-        EVENT_SPEED_FACTOR times its current speed plus EVENT_MARGIN, could reach the goal line,
-        the far end or a side of the field, or the disc the keeper's geoms sweep (plus its
-        radius). Without a contact with the keeper the ball only rolls and slows down, so this
-        never misses an event (tests/test_goalkeeper.py compares with checking every step)."""
-        x, y, vx, vy = self.true_ball_floats()
-        field = self.field
-        travel = EVENT_SPEED_FACTOR * math.hypot(vx, vy) * duration + EVENT_MARGIN
-        if x - travel <= 0.0 or x + travel >= field["field_length"] or abs(y) + travel >= field["field_half_width"]:
-            return True
-        pivot_x, pivot_y, reach = self._keeper_reach
-        return math.hypot(x - pivot_x, y - pivot_y) - travel <= reach
+        """Whether an event could happen within `duration` s (`event_possible` of the true ball)."""
+        return bool(event_possible(self.true_ball_floats(), duration, self.field, self._keeper_reach))
 
     def _detect_event(self) -> str | None:
-        """The event of the current state (module docstring), None if none. The contacts are
-        scanned for the ball on the arm only where the ball is within the keeper's reach
-        (`_keeper_reach`): outside it no keeper geom can touch the ball."""
+        """The event of the current state (`detect_event`, the contact from the model's sensor
+        `ball_on_arm`, computed with the positions), None if none."""
         data, adr = self.mj_data, self._addresses
         q = adr["ball_qpos"]
         x, y = data.qpos[q:q + 2].tolist()
-        if data.ncon:
-            pivot_x, pivot_y, reach = self._keeper_reach
-            if math.hypot(x - pivot_x, y - pivot_y) <= reach:
-                ball, arm = adr["ball_geom"], adr["arm_geom"]
-                for first, second in data.contact.geom[:data.ncon].tolist():
-                    if (first == ball and second == arm) or (first == arm and second == ball):
-                        return BLOCK
-        field = self.field
-        if x < 0.0:
-            return GOAL if abs(y) < field["goal_half_width"] else OUT
-        if x > field["field_length"] or abs(y) > field["field_half_width"]:
-            return OUT
-        return None
+        return detect_event(x, y, self.field, self._keeper_reach, lambda: data.sensordata[adr["ball_on_arm"]] > 0.0)
 
     # --- readers -------------------------------------------------------------------------------
     def true_ball_state(self) -> np.ndarray:
@@ -260,6 +240,54 @@ class Physics(InlineCheckedPhysics):
         }
 
 
+def event_possible(ball, duration: float, field: dict[str, float], keeper_reach: tuple[float, float, float]):
+    """Whether an event could happen within `duration` s, from the ball's true (x, y, vx, vy)
+    (m, m/s; four floats, or four arrays over rows, giving an array of flags): whether the ball,
+    moving at up to EVENT_SPEED_FACTOR times its current speed plus EVENT_MARGIN, could reach
+    the goal line, the far end or a side of the field (`Physics.field`), or the disc the
+    keeper's geoms sweep (`keeper_reach`: pivot x, y and reach, m). Without a contact with the
+    keeper the ball only rolls and slows down, so this never misses an event
+    (tests/test_goalkeeper.py compares with checking every step)."""
+    x, y, vx, vy = ball
+    travel = EVENT_SPEED_FACTOR * (vx * vx + vy * vy) ** 0.5 * duration + EVENT_MARGIN
+    pivot_x, pivot_y, reach = keeper_reach
+    return ((x - travel <= 0.0) | (x + travel >= field["field_length"]) | (abs(y) + travel >= field["field_half_width"])
+            | (((x - pivot_x) ** 2 + (y - pivot_y) ** 2) ** 0.5 - travel <= reach))
+
+
+def detect_event(x: float, y: float, field: dict[str, float], keeper_reach: tuple[float, float, float],
+                 touching) -> str | None:
+    """The event (module docstring) of a state whose ball centre is at (x, y) (m), None if none.
+    `touching()` says whether the state's contacts hold the ball on the arm (the model's
+    sensor `ball_on_arm`); it is asked only
+    where the ball is within the keeper's reach (`keeper_reach`: pivot x, y and reach, m),
+    outside which no keeper geom can touch the ball."""
+    pivot_x, pivot_y, reach = keeper_reach
+    if math.hypot(x - pivot_x, y - pivot_y) <= reach and touching():
+        return BLOCK
+    if x < 0.0:
+        return GOAL if abs(y) < field["goal_half_width"] else OUT
+    if x > field["field_length"] or abs(y) > field["field_half_width"]:
+        return OUT
+    return None
+
+
+def event_candidates(x: np.ndarray, y: np.ndarray, may_touch: np.ndarray, field: dict[str, float],
+                     keeper_reach: tuple[float, float, float]) -> np.ndarray:
+    """Where `detect_event` can find an event, over arrays of ball centres (m): the ball within
+    the keeper's reach where it may touch the arm (`may_touch`, bool), or its centre past the
+    goal line or off the field."""
+    pivot_x, pivot_y, reach = keeper_reach
+    return (((np.hypot(x - pivot_x, y - pivot_y) <= reach) & may_touch) | (x < 0.0) | (x > field["field_length"])
+            | (np.abs(y) > field["field_half_width"]))
+
+
+def step_reward(event_reward, voltage, voltage_limit: float):
+    """A step's reward: the event's (`EVENT_REWARDS`) less the effort penalty EFFORT_WEIGHT
+    (u / u_max)^2 of the applied voltage u (V); floats, or arrays over rows."""
+    return event_reward - EFFORT_WEIGHT * (voltage / voltage_limit) ** 2
+
+
 def intercept(ball: np.ndarray) -> np.ndarray:
     """(crossing y, time to goal) of a ball (x, y, vx, vy) at constant velocity: where (m) and
     when (s, clipped to [0, MAX_TIME_TO_GOAL]) it reaches the goal line x = 0; a ball slower
@@ -279,7 +307,8 @@ def aim_angle(crossing_y: float, pivot_distance: float) -> float:
 
 class Encoder:
     """An incremental encoder read every control step: angle quantised to `counts` per revolution,
-    rate as the backward difference of successive readings over `timestep`."""
+    rate as the backward difference of successive readings over `timestep`. The angles may be
+    floats (one encoder) or arrays (one per row: `GoalkeeperLockstep`'s copies)."""
 
     def __init__(self, counts: float, timestep: float):
         self.resolution = 2.0 * math.pi / counts
@@ -290,8 +319,8 @@ class Encoder:
     def reset(self, angle: float) -> None:
         self.angle, self.rate = self.quantise(angle), 0.0
 
-    def quantise(self, angle: float) -> float:
-        return self.resolution * round(angle / self.resolution)
+    def quantise(self, angle):
+        return self.resolution * np.rint(angle / self.resolution)   # half to even, as Python's round
 
     def read(self, angle: float) -> None:
         reading = self.quantise(angle)
@@ -346,7 +375,9 @@ class Block(base.Task):
     # --- dm_control Task ------------------------------------------------------------------------
     def initialize_episode(self, physics: Physics) -> None:
         start, velocity = self.draw_shot(physics.field["goal_half_width"], physics.ball_radius())
-        self._noise = np.random.default_rng(self.random.randint(2 ** 31))   # the episode's pixel noise
+        noise_seed = self.random.randint(2 ** 31)   # drawn by the oracle too: the same shots either way
+        if self.perception_config is not None:
+            self._noise = np.random.default_rng(noise_seed)   # the episode's pixel noise
         physics.set_shot(start, velocity)
         physics.set_keeper(0.0)
         physics.clear_event()
@@ -398,8 +429,7 @@ class Block(base.Task):
         return collections.OrderedDict((name, specs.Array((1,), np.float64, name)) for name in self.names)
 
     def get_reward(self, physics: Physics) -> float:
-        event_reward = BLOCK_REWARD if physics.event == BLOCK else GOAL_REWARD if physics.event == GOAL else 0.0
-        return float(event_reward - EFFORT_WEIGHT * (self._applied_voltage / self._voltage_limit) ** 2)
+        return float(step_reward(EVENT_REWARDS.get(physics.event, 0.0), self._applied_voltage, self._voltage_limit))
 
     def get_termination(self, physics: Physics):
         return 0.0 if physics.event is not None else None
@@ -434,6 +464,10 @@ class Block(base.Task):
     def transition_model(self, physics: Physics):
         return None   # the estimate depends on the camera pipeline's history (module docstring)
 
+    def lockstep(self, environments) -> "GoalkeeperLockstep":
+        """`rlbench.vector`'s batched stepper of copies of this task (their Environments)."""
+        return GoalkeeperLockstep(environments)
+
     def estimated_positions(self) -> dict[str, tuple[str, int]]:
         """Observation entries that estimate a body's position, for the estimate-against-truth
         figure: name -> (model body, world axis: 0 x, 1 y); empty for the intercept observations."""
@@ -445,6 +479,133 @@ class Block(base.Task):
         if self.perception is None:
             return {}
         return {"overhead": self.perception.annotated_image()}
+
+
+class GoalkeeperLockstep:
+    """N copies of a goalkeeper task stepped at once (`rlbench.vector`'s batched mode).
+
+    The physics of all copies runs in one `mujoco.rollout` call on their full physics states
+    (`rlbench.suite.batched_physics`: the model's warm start is off, so a step depends on the
+    state and the voltage alone). The events are found on the rollout's state after every
+    physics step, as `Physics.step` checks them: for the copies where `event_possible` at the
+    start of the control step, at the sub-steps that are `event_candidates`, with the contacts
+    from MuJoCo's collision of that sub-step's positions (`detect_event`). The rest:
+
+    - the oracle's state observation (`block_oracle`, observation "state"): on the rows, with
+      one `Encoder` over the copies;
+    - any other: each copy's task, on its own Environment's physics set to its end state: the
+      voltage (`before_step`), the encoder and the camera pipeline with its history
+      (`after_step`, positions computed first where a camera renders them), the observation,
+      the reward and the termination.
+
+    Each row equals its copy's own `Environment.step` bit for bit (tests/test_vector.py).
+    `batched_physics`: the `BatchedPhysics` it steps.
+    """
+
+    def __init__(self, environments):
+        env = environments[0]
+        physics, task = env.physics, env.task
+        self._envs = environments
+        self.batched_physics = batch = BatchedPhysics(
+            physics.model.ptr, control.compute_n_steps(env.control_timestep(), physics.timestep()))
+        adr = physics._addresses
+        self._ball_qpos = batch.qpos_columns[adr["ball_qpos"] + np.arange(2)]
+        self._ball_state = np.concatenate([self._ball_qpos, batch.qvel_columns[adr["ball_dof"] + np.arange(2)]])
+        self._keeper_qpos = batch.qpos_columns[adr["keeper_qpos"]]
+        self._ball_on_arm = adr["ball_on_arm"]
+        self._field, self._keeper_reach = physics.field, physics._keeper_reach
+        self._duration = batch.n_sub_steps * physics.mj_option.timestep   # as `Physics.step` gives it
+        self._collision = mujoco.MjData(batch.model)   # the contact sensor of a period's end state
+        self._states = np.zeros((len(environments), batch.state_size))
+        self._on_rows = task.perception_config is None and task.observation == "state"
+        if self._on_rows:
+            params = physics.keeper_parameters()
+            self._encoder = Encoder(params["encoder_counts"], CONTROL_TIMESTEP)
+            self._encoder.angle, self._encoder.rate = np.zeros(len(environments)), np.zeros(len(environments))
+            self._voltage_limit = params["voltage_limit"]
+            self._bounds = tuple(float(bound[0]) for bound in control_bounds(batch.model))
+
+    def restart(self, i: int, observation: np.ndarray) -> None:
+        """Copy i starts an episode: its state is read from its Environment, just reset."""
+        env = self._envs[i]
+        self._states[i] = self.batched_physics.state_of(env.physics.mj_data)
+        if self._on_rows:
+            self._encoder.angle[i], self._encoder.rate[i] = env.task.encoder.angle, env.task.encoder.rate
+
+    def step(self, actions: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(observations (N, d), rewards (N,), terminal flags (N,)) of one control step of every
+        copy (`steps`, the copies' step counts, are not needed: the task has no clock)."""
+        if self._on_rows:
+            low, high = self._bounds
+            voltages = np.minimum(np.maximum(np.asarray(actions, dtype=np.float64)[:, 0], low), high)
+            trajectory, sensors = self.batched_physics.trajectory(self._states, voltages[:, None])
+        else:
+            trajectory, sensors = self.batched_physics.trajectory(self._states, self._controls_of_each(actions))
+        events = self._events(trajectory, sensors)
+        self._states = ends = trajectory[:, -1].copy()
+        if not self._on_rows:
+            return self._outcome_of_each(ends, events)
+        encoder = self._encoder
+        encoder.read(ends[:, self._keeper_qpos])
+        observation = np.column_stack([ends[:, self._ball_state], encoder.angle, encoder.rate])
+        reward = step_reward(np.array([EVENT_REWARDS.get(event, 0.0) for event in events]), voltages, self._voltage_limit)
+        return observation, reward, np.array([event is not None for event in events])
+
+    def _controls_of_each(self, actions: np.ndarray) -> np.ndarray:
+        """The controls (N, nu) each copy's task sets for its action (`before_step`)."""
+        controls = np.empty((len(self._envs), self.batched_physics.model.nu))
+        for i, (env, action) in enumerate(zip(self._envs, actions)):
+            env.task.before_step(action, env.physics)
+            controls[i] = env.physics.mj_data.ctrl
+        return controls
+
+    def _outcome_of_each(self, ends: np.ndarray, events: list[str | None]):
+        """(observations, rewards, terminal flags) from each copy's task on its physics set to its end state."""
+        envs, model = self._envs, self.batched_physics.model
+        observation = np.empty((len(envs), len(envs[0].task.names)))
+        reward, terminal = np.empty(len(envs)), np.empty(len(envs), dtype=bool)
+        for i, env in enumerate(envs):
+            task, physics = env.task, env.physics
+            mujoco.mj_setState(model, physics.mj_data, ends[i], STATE_SPEC)
+            physics.event = events[i]
+            if task.perception is not None:
+                physics.forward()   # the positions the camera renders
+            task.after_step(physics)
+            observation[i] = flatten(task.get_observation(physics))
+            reward[i] = task.get_reward(physics)
+            terminal[i] = task.get_termination(physics) is not None
+        return observation, reward, terminal
+
+    def _events(self, trajectory: np.ndarray, sensors: np.ndarray) -> list[str | None]:
+        """The first event of each row over its sub-step states (N, n_sub_steps, state_size).
+        A sub-step's contact sensor is computed at the start of the next (`sensors`, the
+        rollout's (N, n_sub_steps, nsensordata)); the period's last one's here (`_touching`)."""
+        events: list[str | None] = [None] * len(trajectory)
+        ball = self._states[:, self._ball_state].T
+        rows = np.flatnonzero(event_possible(ball, self._duration, self._field, self._keeper_reach))
+        if not len(rows):
+            return events
+        centres = trajectory[rows][:, :, self._ball_qpos]   # (rows, sub-steps, 2)
+        may_touch = np.ones(centres.shape[:2], dtype=bool)    # the last sub-step's is not known yet
+        may_touch[:, :-1] = sensors[rows, 1:, self._ball_on_arm] > 0.0
+        candidates = event_candidates(centres[..., 0], centres[..., 1], may_touch, self._field, self._keeper_reach)
+        last = trajectory.shape[1] - 1
+        for row, sub_step in zip(*np.nonzero(candidates)):
+            i = rows[row]
+            if events[i] is None:
+                x, y = centres[row, sub_step].tolist()
+                touching = ((lambda: self._touching(trajectory[i, last])) if sub_step == last
+                            else (lambda: sensors[i, sub_step + 1, self._ball_on_arm] > 0.0))
+                events[i] = detect_event(x, y, self._field, self._keeper_reach, touching)
+        return events
+
+    def _touching(self, state: np.ndarray) -> bool:
+        """The contact sensor `ball_on_arm` at a full physics state (its positions' stage)."""
+        model, data = self.batched_physics.model, self._collision
+        data.qpos[:] = state[self.batched_physics.qpos_columns]
+        mujoco.mj_fwdPosition(model, data)
+        mujoco.mj_sensorPos(model, data)
+        return data.sensordata[self._ball_on_arm] > 0.0
 
 
 def _steps(name: str, seconds: float, minimum: int) -> int:
