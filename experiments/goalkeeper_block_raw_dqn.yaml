@@ -4,8 +4,11 @@ description: >-
   (DQN: experience replay and a target network, Mnih et al. 2015) instead of a tile coding: a
   general approximator over the camera pipeline's raw estimate (ball position and velocity) and
   the keeper's encoder, no feature built from the interception geometry. Two voltages
-  (bang-bang, +-12 V). Trained on the camera's projection mode, evaluated on rendered frames,
-  300 shots. Results: docs/results_goalkeeper.md (python -m rlbench.bench.experiment_seeds).
+  (bang-bang, +-12 V). Every transition is also learned as its mirror image about the
+  table's centre line (ball_y, ball_vy, the keeper's angle and rate and the voltage change
+  sign): the task is symmetric about it. Trained on the camera's projection mode, evaluated
+  on rendered frames, 300 shots. Results: docs/results_goalkeeper.md
+  (python -m rlbench.bench.experiment_seeds).
 seed: 0
 task:
   domain: goalkeeper
@@ -25,6 +28,7 @@ controller:
     replays_per_step: 63         # a minibatch of 64 per step
     buffer_size: 50000
     target_update_every: 100
+    mirror: [1, -1, 1, -1, -1, -1]   # the signs of the six entries above about the centre line y = 0
     snapshot_axes: [ball_y, keeper_angle]
 training:
   episodes: 300

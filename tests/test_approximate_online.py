@@ -72,6 +72,32 @@ def test_double_q_bootstraps_from_the_target_at_the_action_the_current_parameter
     ERQLearningParams(approximator={"kind": "triangular", "cores": [3]}, double_q=True, target_update_every=100)
 
 
+def test_mirror_learns_each_transition_and_its_mirror_image():
+    """`mirror`: a transition (x, u, r, x') is learned together with (signs x, -u, r, signs x'),
+    bit for bit as a batch of the two without it; the step counter counts real transitions.
+    Actions not symmetric about 0, or a sign per entry missing, are clear errors."""
+    problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
+    signs = np.array([-1.0, 1.0])     # any signs: the step does not check the symmetry is true
+    mirrored = ERQLearning(ERQLearningParams(**ER_PARAMS, mirror=signs.tolist()), problem, np.random.default_rng(3))
+    plain = ERQLearning(ERQLearningParams(**ER_PARAMS), problem, np.random.default_rng(3))
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        x, x_next = rng.uniform(-3.0, 3.0, (2, 2))
+        u, r = rng.choice(mirrored.actions.values.ravel()), rng.normal()
+        mirrored.update(Transition(x, np.array([u]), r, x_next, False))
+        plain.update_batch(TransitionBatch(np.array([x, signs * x]), np.array([[u], [-u]]), np.array([r, r]),
+                                           np.array([x_next, signs * x_next]), np.array([False, False])))
+    np.testing.assert_array_equal(mirrored.q.theta, plain.q.theta)
+    assert np.abs(mirrored.q.theta).max() > 0 and (mirrored.steps, plain.steps) == (30, 60)
+    with pytest.raises(ValueError, match="mirror: 1 signs, but the learner's state has 2 entries"):
+        ERQLearning(ERQLearningParams(**ER_PARAMS, mirror=[-1.0]), problem, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="symmetric about 0"):
+        ERQLearning(ERQLearningParams(**ER_PARAMS, mirror=[-1.0, -1.0], actions={"kind": "values", "values": [0.0, 1.0]}),
+                    problem, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"each sign must be \+1 or -1"):
+        ERQLearningParams(**ER_PARAMS, mirror=[0.5, -1.0])
+
+
 @pytest.mark.parametrize("normalised", [False, True])
 def test_a_compounded_step_on_n_copies_of_a_sample_is_n_sequential_steps(normalised):
     """overlap "compounded": 10 copies of one sample (between cores, so it shares two MFs; a
@@ -547,10 +573,12 @@ def _learners(problem):
                                   "sampling": "prioritized", "target_update_every": 25}, "online"),
         ("er_q_learning_approx", {**swing, "approximator": {"kind": "network", "hidden": [16]}, "learning_rate": 0.01,
                                   "replays_per_step": 8, "target_update_every": 10}, "online"),
+        ("er_q_learning_approx", {**swing, "approximator": {"kind": "triangular", "cores": [7, 5]}, "mirror": [-1, -1],
+                                  "update_every": 3, "n_step": 3}, "online"),
     ]
 
 
-@pytest.mark.parametrize("index", range(7))
+@pytest.mark.parametrize("index", range(8))
 def test_every_learner_round_trips_through_a_checkpoint(index, tmp_path):
     env = suite.load("dcsc_pendulum", "swingup", {"time_limit": 0.25, "random": 0})
     problem = describe(env)

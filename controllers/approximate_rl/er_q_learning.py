@@ -18,7 +18,10 @@ take N environment copies in lockstep (`rlbench.vector`): their N new transition
 replays in one step. A TD error far beyond any discounted return
 (`DIVERGENCE_FACTOR`) raises `LearnerDiverged` before Q overflows. `inputs` and `teacher` are
 `linear_sarsa_lambda`'s (`controllers.approximate_rl.teaching.Teaching`): a teacher's demonstrations
-fill the database first and are replayed off-policy like the learner's own transitions.
+fill the database first and are replayed off-policy like the learner's own transitions. With
+`mirror` (the signs of the state's entries under a mirror symmetry of the task) every transition
+is also learned as its mirror image (signs x, -u, r, signs x'): a true transition where the
+dynamics and the reward are symmetric, as online LSPI's `mirror` is for odd dynamics.
 
 Acting: epsilon-greedy (or softmax) over the discrete actions, the rate constant or scheduled
 per step or per trial (`controllers.exploration`, `controllers.schedules`). `reward_scale`
@@ -62,7 +65,11 @@ class ERQLearningParams(ApproximateParams):
     (`ReplayBuffer.n_step`; 1: the one-step target). double_q: bootstrap by double Q-learning,
     the target copy's value at the action the current parameters choose (a linear basis,
     `LinearQ`, or a network, `network_q.NetworkQ`); needs a target copy. huber_delta: the
-    network loss' quadratic region (scaled reward units).
+    network loss' quadratic region (scaled reward units). mirror: one sign (+1 or -1) per entry of
+    the learner's state, in its order, under a mirror symmetry that also flips the action's sign
+    (the goalkeeper about its centre line: ball_y, ball_vy and the keeper's angle and rate flip);
+    every transition then joins the database with its mirror image right after it, each with its
+    replays (None: off). Needs actions symmetric about 0.
     inputs: the observation entries (by name) that form the learner's state (default: all; `box`
     and `snapshot_axes` refer to them). teacher: a controller followed in the first training
     episodes (its transitions fill the database), as in `linear_sarsa_lambda`."""
@@ -84,6 +91,7 @@ class ERQLearningParams(ApproximateParams):
     reward_scale: float = Field(1.0, gt=0.0)
     huber_delta: float = Field(1.0, gt=0.0)
     normalised_step: bool = False
+    mirror: list[float] | None = None
     inputs: list[str] | None = None
     teacher: TeacherConfig | None = None
 
@@ -97,6 +105,8 @@ class ERQLearningParams(ApproximateParams):
                              f"overlap {self.overlap!r}")
         if self.double_q and not self.target_update_every:
             raise ValueError("double_q: needs a target copy (target_update_every >= 1)")
+        if self.mirror is not None and any(sign not in (-1.0, 1.0) for sign in self.mirror):
+            raise ValueError(f"mirror: each sign must be +1 or -1, got {self.mirror}")
         return self
 
 
@@ -127,6 +137,7 @@ class ERQLearning(Teaching, DiscreteQController):
         if params.target_update_every:
             self.q.keep_target()
         self.buffer = ReplayBuffer(params.buffer_size, self.box.dim)
+        self._mirror = self._mirror_signs(params.mirror, problem)
         self.cache = self._feature_cache()
         self.reward_bound = 0.0      # max |r| seen (scaled), for the divergence check
         self._pending: list[tuple] = []   # (observations, actions, rewards, next_observations, terminals) not yet learned
@@ -173,11 +184,31 @@ class ERQLearning(Teaching, DiscreteQController):
         return self._collect((batch.observations, batch.actions, batch.rewards, batch.next_observations,
                               batch.terminals))
 
+    def _mirror_signs(self, mirror: list[float] | None, problem) -> np.ndarray | None:
+        """The whole observation's signs under `mirror` (1 where the learner does not read it), or None."""
+        if mirror is None:
+            return None
+        if len(mirror) != self.box.dim:
+            raise ValueError(f"mirror: {len(mirror)} signs, but the learner's state has {self.box.dim} entries")
+        mirrored = self.actions.indices_of(-self.actions.values)
+        if self.actions.discrete or not np.array_equal(self.actions.values[mirrored], -self.actions.values):
+            raise ValueError(f"mirror: needs actions symmetric about 0, got {self.actions.values.ravel().tolist()}")
+        signs = np.ones(problem.observation_spec.shape[0])
+        signs[slice(None) if self._inputs is None else self._inputs] = mirror
+        return signs
+
     def _collect(self, arrays: tuple) -> dict[str, float]:
-        """Hold a batch of transitions; learn what is held once `update_every` have arrived."""
+        """Hold a batch of transitions (with their mirror images after them, with `mirror`);
+        learn what is held once `update_every` real ones have arrived."""
+        real = len(arrays[2])
+        if self._mirror is not None:
+            observations, actions, rewards, next_observations, terminals = arrays
+            images = (observations * self._mirror, -np.asarray(actions), rewards, next_observations * self._mirror,
+                      terminals)
+            arrays = tuple(np.concatenate([np.asarray(a), np.asarray(b)]) for a, b in zip(arrays, images))
         self._pending.append(arrays)
-        self._stride = len(arrays[2])
-        self._pending_count += len(arrays[2])
+        self._stride = len(arrays[2])       # a copy's next transition (or its image's) this many slots on
+        self._pending_count += real
         if self._pending_count >= self.params.update_every:
             self._learn_pending()
         return self._figures
@@ -190,6 +221,7 @@ class ERQLearning(Teaching, DiscreteQController):
         self._pending, self._pending_count = [], 0
         p = self.params
         n = len(rewards)
+        real = n if self._mirror is None else n // 2
         rewards = p.reward_scale * np.asarray(rewards, dtype=np.float64)
         self.reward_bound = max(self.reward_bound, float(np.abs(rewards).max()))
         newest = self.buffer.add(self.state_of(observations), self.actions.indices_of(actions),
@@ -210,7 +242,7 @@ class ERQLearning(Teaching, DiscreteQController):
         self._check_bounded(delta)
         if p.sampling == "prioritized":
             self.buffer.set_priorities(slots, delta)
-        before, self.steps = self.steps, self.steps + n
+        before, self.steps = self.steps, self.steps + real
         if p.target_update_every and self.steps // p.target_update_every > before // p.target_update_every:
             self.q.sync_target()
         self._figures = {"td_error": float(np.abs(delta[:n]).mean()) / p.reward_scale}
@@ -287,6 +319,6 @@ class ERQLearning(Teaching, DiscreteQController):
         self._cache_features(np.arange(len(self.buffer)))
         held = state.get("held")     # checkpoints from before update_every: none held
         self._pending = [] if held is None else [tuple(np.asarray(held[name]) for name in HELD)]
-        self._pending_count = 0 if held is None else len(self._pending[0][2])
+        self._pending_count = 0 if held is None else len(self._pending[0][2]) // (1 if self._mirror is None else 2)
         # checkpoints from before the divergence check: the largest reward still in the database
         self.reward_bound = float(state.get("reward_bound", np.abs(self.buffer.rewards[:len(self.buffer)]).max(initial=0.0)))
