@@ -6,7 +6,9 @@ description: >-
   {0, +-1, +-3, +-10} V. Every 16 steps the 16 new transitions and 20 replayed ones for each take
   one batched gradient TD step (overlap: compounded); each replayed target is its 8-step return
   (n_step: 8). The learner discounts with gamma 0.995 (the task's reward and success region
-  unchanged; the task's own discount is 0.99); epsilon and alpha decay per episode. The
+  unchanged; the task's own discount is 0.99); epsilon and alpha decay per episode. Every
+  transition is also learned as its mirror image (all four entries and the voltage change sign:
+  the Furuta pendulum's dynamics are odd and its reward and region even). The
   low-damping public parameter set; the run delivers the policy of its best evaluation
   (training.final_policy: best). Results: docs/results_rotary_pendulum.md.
 seed: 0
@@ -27,6 +29,7 @@ controller:
     overlap: compounded
     n_step: 8
     target_update_every: 1000
+    mirror: [-1, -1, -1, -1]   # arm angle, pendulum angle, their rates: the mirror image of a transition is one
     buffer_size: 100000
     exploration: {kind: epsilon_greedy, epsilon: {start: 0.1, decay: 0.984, per: trial, floor: 0.01}}
     snapshot_axes: [pendulum_angle, pendulum_velocity]
