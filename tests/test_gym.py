@@ -69,7 +69,7 @@ def test_vector_env_equals_single_envs_seeded_s_plus_i(domain, task):
     kwargs = {"time_limit": 0.3 if domain == "rotary_pendulum" else 0.1}
     envs = gymnasium.make_vec(rlbench_gym.env_id(domain, task), num_envs=3, task_kwargs=kwargs)
     assert isinstance(envs, rlbench_gym.RlbenchVectorEnv)
-    assert envs.vector.batched == (domain != "goalkeeper")   # the goalkeeper steps copy by copy
+    assert envs.vector.batched   # every MuJoCo task steps its copies batched
     singles = [gymnasium.make(rlbench_gym.env_id(domain, task), task_kwargs=kwargs) for _ in range(3)]
     observations, _ = envs.reset(seed=5)
     for i, single in enumerate(singles):
