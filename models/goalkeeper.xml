@@ -63,8 +63,8 @@
   6 mm per physics step, less than the arm's 16 mm thickness, so contacts are never skipped.
   The solver's warm start is off, so that a step depends on the state and the voltage alone:
   N copies then step together through `mujoco.rollout` (rlbench.vector) exactly as each
-  Environment steps. Against a warm-started solver the rolling ball's velocity differs by
-  at most ~1e-3 m/s over a shot, which moves no camera measurement by a pixel.
+  Environment steps. Against a warm-started solver the rolling ball's velocity differs by up
+  to ~1e-3 m/s over a shot, which seldom moves a camera measurement by a pixel.
 -->
 <mujoco model="goalkeeper">
   <include file="common/visual.xml"/>
