@@ -115,6 +115,14 @@ class ActionSet:
         actions = np.asarray(actions, dtype=np.float64).reshape(len(actions), -1)
         return np.argmin(np.abs(self.values[None, :, :] - actions[:, None, :]).sum(axis=2), axis=1)
 
+    def mirrored(self) -> np.ndarray:
+        """(M,) the index of -u_j for each action j, for learners that also learn a transition's
+        mirror image; a ValueError unless the set is continuous and symmetric about 0."""
+        indices = self.indices_of(-self.values)
+        if self.discrete or not np.array_equal(self.values[indices], -self.values):
+            raise ValueError(f"mirror: needs actions symmetric about 0, got {self.values.ravel().tolist()}")
+        return indices
+
     def middle(self) -> int:
         """The index of the action closest to zero (u = 0 for a symmetric grid)."""
         return int(np.argmin(np.abs(self.values).sum(axis=1)))

@@ -190,9 +190,7 @@ class ERQLearning(Teaching, DiscreteQController):
             return None
         if len(mirror) != self.box.dim:
             raise ValueError(f"mirror: {len(mirror)} signs, but the learner's state has {self.box.dim} entries")
-        mirrored = self.actions.indices_of(-self.actions.values)
-        if self.actions.discrete or not np.array_equal(self.actions.values[mirrored], -self.actions.values):
-            raise ValueError(f"mirror: needs actions symmetric about 0, got {self.actions.values.ravel().tolist()}")
+        self.actions.mirrored()   # raises unless the actions are symmetric about 0
         signs = np.ones(problem.observation_spec.shape[0])
         signs[slice(None) if self._inputs is None else self._inputs] = mirror
         return signs

@@ -66,11 +66,7 @@ class OnlineLSPI(DiscreteQController):
                              f"{unknowns} unknowns exceed the limit of {DENSE_LIMIT}: use a smaller basis")
         self.a_inverse = np.eye(unknowns) / params.ridge
         self.b = np.zeros(unknowns)
-        self.mirrored_action = None                 # with `mirror`: the index of -u_j, per j
-        if params.mirror:
-            self.mirrored_action = self.actions.indices_of(-self.actions.values)
-            if self.actions.discrete or not np.array_equal(self.actions.values[self.mirrored_action], -self.actions.values):
-                raise ValueError(f"mirror: needs actions symmetric about 0, got {self.actions.values.ravel().tolist()}")
+        self.mirrored_action = self.actions.mirrored() if params.mirror else None   # the index of -u_j, per j
 
     def update(self, transition: Transition) -> dict[str, float]:
         x = np.asarray(transition.observation, dtype=np.float64)
