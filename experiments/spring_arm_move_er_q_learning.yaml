@@ -2,8 +2,9 @@ name: spring_arm_move_er_q_learning
 description: >-
   Online approximate Q-learning with experience replay on the resonating spring arm's move from
   -0.85 to 0.85 rad (the task of Busoniu's lecture "Overview of reinforcement learning"): Q linear
-  in a 21x15 triangular fuzzy partition, the torques {-2, 0, 2} N m, 10 uniform replays after
-  every step. Compared with fitted Q-iteration and an LQR in docs/results_spring_arm.md.
+  in a 21x15 triangular fuzzy partition, the torques {-2, 0, 2} N m, 40 uniform replays after
+  every step, alpha 0.5, epsilon-greedy from 0.3 decaying by 0.8 per trial to 0.02. Compared
+  with fitted Q-iteration, an LQR and Stable-Baselines3 in docs/results_spring_arm.md.
 seed: 0
 task:
   domain: spring_arm
@@ -14,9 +15,9 @@ controller:
   params:
     approximator: {kind: triangular, cores: [21, 15]}
     actions: {kind: values, values: [-2.0, 0.0, 2.0]}
-    learning_rate: 0.3
-    exploration: {kind: epsilon_greedy, epsilon: {start: 0.5, decay: 0.98, floor: 0.02, per: trial}}
-    replays_per_step: 10
+    learning_rate: 0.5
+    exploration: {kind: epsilon_greedy, epsilon: {start: 0.3, decay: 0.8, floor: 0.02, per: trial}}
+    replays_per_step: 40
     buffer_size: 20000
 training:
   episodes: 200
