@@ -2,7 +2,9 @@ name: rotary_pendulum_swingup_dqn
 description: >-
   DQN (Mnih et al. 2015) on the QUBE-Servo 2 Furuta pendulum swing-up: an MLP 64x64 from cos and
   sin of both angles and scaled rates to the Q-values of 5 voltages logarithmically spaced around
-  0, with experience replay and a target network. The low-damping public parameter set (see
+  0, with experience replay and a target network. Every transition is also learned as its
+  mirror image (all four state entries and the voltage change sign: the Furuta pendulum's
+  dynamics are odd and its reward and region even). The low-damping public parameter set (see
   rotary_pendulum_swingup_energy_lqr.yaml). The network counterpart of the linear ER learner
   (docs/results_rotary_pendulum.md).
 seed: 0
@@ -19,13 +21,14 @@ controller:
     replays_per_step: 31
     buffer_size: 100000
     target_update_every: 500
+    mirror: [-1, -1, -1, -1]   # arm angle, pendulum angle, their rates: the mirror image of a transition is one
     warmup_steps: 1000
     reward_scale: 0.01
     exploration: {kind: epsilon_greedy, epsilon: 0.1}
     snapshot_axes: [pendulum_angle, pendulum_velocity]
 training:
   episodes: 300
-  eval_every: 25
+  eval_every: 5
   checkpoint_every: 25
 evaluation:
   episodes: 3
