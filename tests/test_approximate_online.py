@@ -392,6 +392,54 @@ def test_update_every_holds_k_transitions_and_learns_them_with_k_times_the_repla
         ERQLearningParams(**{**ER_PARAMS, "n_step": 0})
 
 
+def test_policy_average_is_the_exponential_average_the_greedy_policy_reads_while_exploring_acts_follow_the_learned():
+    """policy_average tau with update_every 3: after each TD step learning k real transitions the
+    average moves by 1 - (1 - tau)^k towards theta; greedy acts are argmax of the average,
+    exploring ones (epsilon 0) argmax of theta, and the two differ somewhere. A network's average
+    moves the same way, parameter by parameter."""
+    problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
+    tau = 0.2
+    params = ERQLearningParams(**{**ER_PARAMS, "update_every": 3, "policy_average": tau,
+                                  "exploration": {"kind": "epsilon_greedy", "epsilon": 0.0}})
+    learner = ERQLearning(params, problem, np.random.default_rng(0))
+    rng = np.random.default_rng(1)
+    expected = learner.q.theta.copy()
+    for _ in range(40):
+        x = rng.uniform(-3.0, 3.0, 2)
+        before = learner.steps
+        learner.update(Transition(x, learner.actions.action(int(rng.integers(len(learner.actions)))),
+                                  -float(x @ x), rng.uniform(-3.0, 3.0, 2), False))
+        if learner.steps > before:
+            expected += (1.0 - (1.0 - tau) ** (learner.steps - before)) * (learner.q.theta - expected)
+    np.testing.assert_allclose(learner.q.average_theta, expected, rtol=1e-12, atol=1e-12)
+    states = rng.uniform(-3.0, 3.0, (200, 2))
+    features = learner.q.basis.features(states)
+    greedy_average = np.argmax(features.dot(expected), axis=1)
+    greedy_learned = np.argmax(features.dot(learner.q.theta), axis=1)
+    acts = np.array([[learner.act(x, explore=False), learner.act(x, explore=True)] for x in states])[..., 0]
+    np.testing.assert_array_equal(acts[:, 0], learner.actions.values[greedy_average, 0])
+    learned = features.dot(learner.q.theta)
+    unique = (learned == learned.max(axis=1, keepdims=True)).sum(axis=1) == 1   # exploring acts break ties at random
+    np.testing.assert_array_equal(acts[unique, 1], learner.actions.values[greedy_learned[unique], 0])
+    np.testing.assert_array_equal(learner.act_batch(states, explore=False)[:, 0], acts[:, 0])
+    assert unique.sum() > 100 and (greedy_average != greedy_learned)[unique].any()
+    network = ERQLearning(ERQLearningParams(**{**ER_PARAMS, "approximator": {"kind": "network", "hidden": [8]},
+                                              "learning_rate": 0.01, "policy_average": tau}),
+                          problem, np.random.default_rng(0))
+    averaged = [p.detach().clone() for p in network.q.average_net.parameters()]
+    for _ in range(3):
+        x = rng.uniform(-3.0, 3.0, 2)
+        network.update(Transition(x, network.actions.action(0), -1.0, 0.9 * x, False))
+        for mean, learned in zip(averaged, network.q.net.parameters()):
+            mean += tau * (learned.detach() - mean)
+    for mean, kept in zip(averaged, network.q.average_net.parameters()):
+        np.testing.assert_allclose(kept.detach().numpy(), mean.numpy(), rtol=1e-6, atol=1e-7)
+    assert any(not np.array_equal(a.detach().numpy(), b.detach().numpy())
+               for a, b in zip(network.q.average_net.parameters(), network.q.net.parameters()))
+    with pytest.raises(ValueError, match="policy_average"):
+        ERQLearningParams(**{**ER_PARAMS, "policy_average": 0.0})
+
+
 def test_the_cached_features_of_the_database_give_bitwise_the_uncached_steps():
     """The replay database's cached features (computed once per stored transition) against the
     basis' features recomputed at every replay: the same theta, bit for bit, after 300 prioritized
@@ -572,9 +620,9 @@ def _learners(problem):
         ("er_q_learning_approx", {**swing, "approximator": {"kind": "tiles", "tiles": [6, 6], "tilings": 4, "memory": 512},
                                   "sampling": "prioritized", "target_update_every": 25}, "online"),
         ("er_q_learning_approx", {**swing, "approximator": {"kind": "network", "hidden": [16]}, "learning_rate": 0.01,
-                                  "replays_per_step": 8, "target_update_every": 10}, "online"),
+                                  "replays_per_step": 8, "target_update_every": 10, "policy_average": 0.1}, "online"),
         ("er_q_learning_approx", {**swing, "approximator": {"kind": "triangular", "cores": [7, 5]}, "mirror": [-1, -1],
-                                  "update_every": 3, "n_step": 3}, "online"),
+                                  "update_every": 3, "n_step": 3, "policy_average": 0.05}, "online"),
     ]
 
 

@@ -85,8 +85,14 @@ class DiscreteQController(GreedyQController):
         return observations if self._inputs is None else observations[..., self._inputs]
 
     def q_values(self, states: np.ndarray) -> np.ndarray:
-        """Q(x, u_j) for a batch of states, shape (N, M), in the task's reward units."""
+        """Q(x, u_j) for a batch of states, shape (N, M), in the task's reward units: the
+        greedy policy's."""
         return self.q.values(states)
+
+    def behaviour_q_values(self, states: np.ndarray) -> np.ndarray:
+        """The Q-values the exploring (behaviour) policy acts on: `q_values`, unless the greedy
+        policy is an average of the learned parameters (`ERQLearning`'s `policy_average`)."""
+        return self.q_values(states)
 
     def action_of(self, index: int):
         return self.actions.action(index)
@@ -104,9 +110,10 @@ class DiscreteQController(GreedyQController):
                                   f"(learning step {self.steps}, trial {self.trials}): learning diverged; "
                                   f"lower the learning rate or check the TD update")
 
-    def finite_q_values(self, states: np.ndarray) -> np.ndarray:
-        """`q_values` of learner states (N, d), or `LearnerDiverged` when any is inf or NaN."""
-        q = self.q_values(states)
+    def finite_q_values(self, states: np.ndarray, behaviour: bool = False) -> np.ndarray:
+        """`q_values` (with `behaviour`: `behaviour_q_values`) of learner states (N, d), or
+        `LearnerDiverged` when any is inf or NaN."""
+        q = self.behaviour_q_values(states) if behaviour else self.q_values(states)
         if not np.isfinite(q).all():
             raise LearnerDiverged(f"{type(self).__name__}: non-finite Q-values at states {states.tolist()} "
                                   f"(learning step {self.steps}): learning diverged")
@@ -114,10 +121,11 @@ class DiscreteQController(GreedyQController):
 
     def action_index(self, state, explore: bool) -> int:
         """The action index at one learner state: greedy, or the exploration policy's."""
-        q = self.finite_q_values(np.asarray(state, dtype=np.float64)[None, :])[0]
+        states = np.asarray(state, dtype=np.float64)[None, :]
         if explore and self.exploration is not None:
+            q = self.finite_q_values(states, behaviour=True)[0]
             return int(self.exploration.select(q, self.steps, self.trials, self.rng))
-        return int(greedy(q))
+        return int(greedy(self.finite_q_values(states)[0]))
 
     def act(self, observation, explore: bool):
         return self.action_of(self.action_index(self.state_of(observation), explore))

@@ -21,7 +21,11 @@ replays in one step. A TD error far beyond any discounted return
 fill the database first and are replayed off-policy like the learner's own transitions. With
 `mirror` (the signs of the state's entries under a mirror symmetry of the task) every transition
 is also learned as its mirror image (signs x, -u, r, signs x'): a true transition where the
-dynamics and the reward are symmetric, as online LSPI's `mirror` is for odd dynamics.
+dynamics and the reward are symmetric, as online LSPI's `mirror` is for odd dynamics. With
+`policy_average: tau` the greedy policy (evaluations, the delivered policy, the pictures) is
+greedy in an exponential (Polyak) average of the learned parameters, moved by 1 - (1 - tau)^k
+after every TD step that learns k real transitions (so an average over about 1/tau transitions,
+whatever `update_every`), while exploring acts follow the learned parameters themselves.
 
 Acting: epsilon-greedy (or softmax) over the discrete actions, the rate constant or scheduled
 per step or per trial (`controllers.exploration`, `controllers.schedules`). `reward_scale`
@@ -72,7 +76,9 @@ class ERQLearningParams(ApproximateParams):
     replays (None: off). Needs actions symmetric about 0.
     inputs: the observation entries (by name) that form the learner's state (default: all; `box`
     and `snapshot_axes` refer to them). teacher: a controller followed in the first training
-    episodes (its transitions fill the database), as in `linear_sarsa_lambda`."""
+    episodes (its transitions fill the database), as in `linear_sarsa_lambda`. policy_average:
+    tau, the weight per real transition of the exponential average of the parameters that the
+    greedy policy reads (None: the greedy policy reads the learned parameters)."""
 
     approximator: QApproximatorConfig
     learning_rate: float | Schedule = 0.1
@@ -94,6 +100,7 @@ class ERQLearningParams(ApproximateParams):
     mirror: list[float] | None = None
     inputs: list[str] | None = None
     teacher: TeacherConfig | None = None
+    policy_average: float | None = Field(None, gt=0.0, le=1.0)
 
     @model_validator(mode="after")
     def _positive_rate(self):
@@ -136,6 +143,8 @@ class ERQLearning(Teaching, DiscreteQController):
                              params.double_q)
         if params.target_update_every:
             self.q.keep_target()
+        if params.policy_average is not None:
+            self.q.keep_average()
         self.buffer = ReplayBuffer(params.buffer_size, self.box.dim)
         self._mirror = self._mirror_signs(params.mirror, problem)
         self.cache = self._feature_cache()
@@ -146,6 +155,9 @@ class ERQLearning(Teaching, DiscreteQController):
         self._figures: dict[str, float] = {}
 
     def q_values(self, states: np.ndarray) -> np.ndarray:
+        return self.q.values(states, averaged=self.params.policy_average is not None) / self.params.reward_scale
+
+    def behaviour_q_values(self, states: np.ndarray) -> np.ndarray:
         return self.q.values(states) / self.params.reward_scale
 
     def act(self, observation, explore: bool):
@@ -159,11 +171,12 @@ class ERQLearning(Teaching, DiscreteQController):
         (drawn for the whole batch at once); (N, action_dim) values ((N,) indices for a discrete spec)."""
         if explore and self.teaching():
             raise ValueError("act_batch: a teacher acts on one environment at a time; teach with a single env")
-        q = self.finite_q_values(self.state_of(observations))
+        states = self.state_of(observations)
         if explore:
-            indices = self.exploration.select(q, self.steps, self.trials, self.rng)
+            indices = self.exploration.select(self.finite_q_values(states, behaviour=True), self.steps, self.trials,
+                                              self.rng)
         else:
-            indices = np.argmax(q, axis=1)
+            indices = np.argmax(self.finite_q_values(states), axis=1)
         return self.actions.actions_at(np.atleast_1d(indices))
 
     def update(self, transition: Transition) -> dict[str, float]:
@@ -240,6 +253,8 @@ class ERQLearning(Teaching, DiscreteQController):
         self._check_bounded(delta)
         if p.sampling == "prioritized":
             self.buffer.set_priorities(slots, delta)
+        if p.policy_average is not None:
+            self.q.update_average(1.0 - (1.0 - p.policy_average) ** real)
         before, self.steps = self.steps, self.steps + real
         if p.target_update_every and self.steps // p.target_update_every > before // p.target_update_every:
             self.q.sync_target()

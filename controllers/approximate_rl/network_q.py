@@ -4,7 +4,9 @@ the mean (importance-weighted) Huber loss of a batch's TD errors
 the same interface as `qfunctions.LinearQ`. With `double` the bootstrap is double Q-learning's
 (van Hasselt et al. 2016): the online network picks the next action, the target network values it,
     delta_b = r_b + gamma c_b Q(x'_b, argmax_j' Q(x'_b, u_j'; theta); theta^-) - Q(x_b, u_j_b; theta),
-which curbs the max operator's overestimation. Its own module, since it loads torch: a learner
+which curbs the max operator's overestimation. With `keep_average` an exponential (Polyak) average
+of the online network's parameters is kept beside it (`update_average`; `values(states,
+averaged=True)` reads it), as `qfunctions.LinearQ`'s. Its own module, since it loads torch: a learner
 imports it only when its approximator is a network.
 """
 from __future__ import annotations
@@ -27,12 +29,14 @@ class NetworkQ:
                  huber_delta: float = 1.0, double: bool = False):
         self.net = config.build(box, n_actions, seed)
         self.target_net: QNetwork | None = None
+        self.average_net: QNetwork | None = None
         self.huber_delta = float(huber_delta)
         self.double = bool(double)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=learning_rate)
 
-    def values(self, states: np.ndarray) -> np.ndarray:
-        return self.net.values(states)
+    def values(self, states: np.ndarray, averaged: bool = False) -> np.ndarray:
+        """Q(x, .) of a batch of states (N, M): of the online network, or with `averaged` of its average."""
+        return (self.average_net if averaged else self.net).values(states)
 
     def finite(self) -> bool:
         """Whether every network parameter is finite (no inf/NaN)."""
@@ -49,6 +53,16 @@ class NetworkQ:
     def sync_target(self) -> None:
         if self.target_net is not None:
             self.target_net.load_state_dict(self.net.state_dict())
+
+    def keep_average(self) -> None:
+        """Keep an average of the online network's parameters from now on, starting at them."""
+        self.average_net = copy.deepcopy(self.net)
+
+    def update_average(self, weight: float) -> None:
+        """Each averaged parameter p_bar <- p_bar + weight (p - p_bar), weight in (0, 1]."""
+        with torch.no_grad():
+            for averaged, learned in zip(self.average_net.parameters(), self.net.parameters()):
+                averaged.lerp_(learned, weight)
 
     def step(self, states, actions, rewards, next_states, continues, gamma: float, learning_rate: float,
              weights: np.ndarray | None = None) -> np.ndarray:
@@ -84,6 +98,7 @@ class NetworkQ:
     def state_dict(self) -> dict[str, Any]:
         return {"kind": "network", "net": self.net.checkpoint(),
                 "target": None if self.target_net is None else self.target_net.weights(),
+                "average": None if self.average_net is None else self.average_net.weights(),
                 "optimizer": copy.deepcopy(self.optimizer.state_dict())}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
@@ -91,4 +106,9 @@ class NetworkQ:
         if state["target"] is not None:
             self.keep_target()
             self.target_net.load_weights(state["target"])
+        average = state.get("average")           # checkpoints from before policy averaging: none
+        self.average_net = None
+        if average is not None:
+            self.keep_average()
+            self.average_net.load_weights(average)
         self.optimizer.load_state_dict(state["optimizer"])

@@ -28,6 +28,11 @@ overlap exceeds 2):
   sample as a small one, where "mean" shrinks a crowded parameter's step.
 Both are exactly the sequential update where no two samples share a parameter. Bincounts over
 the parameters the batch touches (never a pass over all of theta), no Python loop.
+
+Policy averaging (`keep_average`, `update_average`): an exponential (Polyak) average of theta,
+    theta_bar <- theta_bar + w (theta - theta_bar),
+kept beside the learned parameters; `values(states, averaged=True)` reads it. The greedy policy
+of the average changes slowly where the learned parameters jitter from step to step.
 """
 from __future__ import annotations
 
@@ -48,13 +53,15 @@ class LinearQ:
         self.basis = basis
         self.theta = np.zeros((basis.n_features, n_actions))
         self.target_theta: np.ndarray | None = None
+        self.average_theta: np.ndarray | None = None
         self.normalised_step = normalised_step
         self.overlap = overlap
         self.double = double
         self._changed = np.zeros(0, dtype=np.int64)     # flat indices of theta the last step changed
 
-    def values(self, states: np.ndarray) -> np.ndarray:
-        return self.basis.features(states).dot(self.theta)
+    def values(self, states: np.ndarray, averaged: bool = False) -> np.ndarray:
+        """Q(x, .) of a batch of states (N, M): of theta, or with `averaged` of its average."""
+        return self.basis.features(states).dot(self.average_theta if averaged else self.theta)
 
     def finite(self) -> bool:
         """Whether every parameter is finite (no inf/NaN)."""
@@ -73,6 +80,14 @@ class LinearQ:
     def sync_target(self) -> None:
         if self.target_theta is not None:
             self.target_theta[...] = self.theta
+
+    def keep_average(self) -> None:
+        """Keep an average of theta from now on, starting at theta (moved by `update_average`)."""
+        self.average_theta = self.theta.copy()
+
+    def update_average(self, weight: float) -> None:
+        """theta_bar <- theta_bar + weight (theta - theta_bar), weight in (0, 1]."""
+        self.average_theta += weight * (self.theta - self.average_theta)
 
     def td_errors(self, phi, actions, rewards, phi_next, continues, gamma) -> np.ndarray:
         q_taken = np.einsum("bk,bk->b", phi.weights, self.theta[phi.indices, actions[:, None]])
@@ -124,9 +139,12 @@ class LinearQ:
 
     def state_dict(self) -> dict[str, Any]:
         return {"kind": "linear", "basis": self.basis.state_dict(), "theta": self.theta.copy(),
-                "target_theta": None if self.target_theta is None else self.target_theta.copy()}
+                "target_theta": None if self.target_theta is None else self.target_theta.copy(),
+                "average_theta": None if self.average_theta is None else self.average_theta.copy()}
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.basis = basis_from_state_dict(state["basis"])
         self.theta = np.array(state["theta"], dtype=np.float64)
         self.target_theta = None if state["target_theta"] is None else np.array(state["target_theta"])
+        average = state.get("average_theta")      # checkpoints from before policy averaging: none
+        self.average_theta = None if average is None else np.array(average)
