@@ -59,12 +59,15 @@ class ActionSet:
     """The M discrete actions of a problem: `values` (M, action_dim) in the spec's units.
 
     `action(j)` is what the controller returns to the environment for index j: the vector
-    `values[j]` for a continuous spec, the int j for a discrete spec.
+    `values[j]` for a continuous spec, the int j for a discrete spec. `components` (M, D): for
+    a grid over D action dimensions, the index of action j's value in each dimension's list
+    (None for a set given as values).
     """
 
-    def __init__(self, values: np.ndarray, discrete: bool = False):
+    def __init__(self, values: np.ndarray, discrete: bool = False, components: np.ndarray | None = None):
         self.values = np.asarray(values, dtype=np.float64)
         self.discrete = discrete
+        self.components = components
 
     @classmethod
     def for_spec(cls, spec: specs.Array, config: ActionGridConfig) -> "ActionSet":
@@ -86,7 +89,9 @@ class ActionSet:
                     raise ValueError(f"actions.values: {config.values} outside the action bounds [{low[d]}, {high[d]}]")
                 per_dim.append(values)
         mesh = np.meshgrid(*per_dim, indexing="ij")
-        return cls(np.stack([m.ravel() for m in mesh], axis=1))
+        counts = [len(values) for values in per_dim]
+        components = np.stack(np.unravel_index(np.arange(int(np.prod(counts))), counts), axis=1)
+        return cls(np.stack([m.ravel() for m in mesh], axis=1), components=components)
 
     def __len__(self) -> int:
         return self.values.shape[0]

@@ -72,6 +72,68 @@ def test_double_q_bootstraps_from_the_target_at_the_action_the_current_parameter
     ERQLearningParams(approximator={"kind": "triangular", "cores": [3]}, double_q=True, target_update_every=100)
 
 
+@pytest.mark.parametrize("kappa", [0.5, 0.9])
+def test_advantage_learning_converges_to_v_star_with_the_action_gaps_widened(kappa):
+    """advantage learning on the chain, tabular (cores at the integers), every interior state-action
+    pair in each full step (rate 1): its fixed point is Q_AL = V* + (Q* - V*) / (1 - kappa),
+    derived from delta = 0 at the greedy action (V = r + gamma V') and at the others. kappa 0 is
+    Q-iteration's Q*."""
+    from approximate_chain import GAMMA, chain_tables
+    nxt, rewards, terminal = chain_tables()
+    interior = np.arange(1, 5)
+    states, actions = np.repeat(STATES[interior], 2)[:, None], np.tile([0, 1], 4)
+    next_states = nxt[interior].ravel().astype(np.float64)[:, None]
+    continues = 1.0 - terminal[interior].ravel()
+    q_star = optimal_q()
+    v_star = q_star.max(axis=1, keepdims=True)
+    for advantage, expected in ((kappa, v_star + (q_star - v_star) / (1.0 - kappa)), (0.0, q_star)):
+        q = LinearQ(TriangularConfig(cores=[6]).build(Box([0.0], [5.0], [False])), 2, advantage=advantage)
+        for _ in range(400):
+            q.step(states, actions, rewards[interior].ravel(), next_states, continues, GAMMA, 1.0)
+        np.testing.assert_allclose(q.values(STATES[interior, None]), expected[interior], atol=1e-9)
+    assert (q_star[interior].max(axis=1) - q_star[interior].min(axis=1)).min() > 0.1    # gaps to widen
+    with pytest.raises(ValueError, match=r"kappa must lie in \[0, 1\)"):
+        LinearQ(q.basis, 2, advantage=1.0)
+    with pytest.raises(ValueError, match="advantage_learning"):
+        ERQLearningParams(approximator={"kind": "triangular", "cores": [3]}, advantage_learning=1.0)
+
+
+def test_factored_q_sums_a_column_per_action_dimension_and_generalises_to_unseen_combinations():
+    """A 3 x 2 grid of 2-D actions; one-step (terminal) rewards additive in the two dimensions.
+    Trained on 4 of the 6 pairs (every value of each dimension seen), the factored Q-function
+    reaches the exact rewards of all 6, the two pairs it never saw included; the plain one
+    leaves those at 0."""
+    from dm_env import specs
+
+    from controllers.actions import ActionGridConfig, ActionSet
+    from controllers.approximate_rl.qfunctions import FactoredLinearQ
+    spec = specs.BoundedArray((2,), np.float64, [-1.0, 0.0], [1.0, 2.0])
+    actions = ActionSet.for_spec(spec, ActionGridConfig(kind="equidistant", count=3))
+    assert actions.values.shape == (9, 2)
+    np.testing.assert_array_equal(actions.components[:4], [[0, 0], [0, 1], [0, 2], [1, 0]])   # first slowest
+    np.testing.assert_array_equal(actions.values, [[[-1.0, 0.0, 1.0][i], [0.0, 1.0, 2.0][k]]
+                                                   for i, k in actions.components])
+    components = np.array([[i, k] for i in range(3) for k in range(2)])        # 6 actions, first dimension slowest
+    first, second = np.array([1.0, -2.0, 0.5]), np.array([0.0, 3.0])
+    reward = first[components[:, 0]] + second[components[:, 1]]
+    seen = np.array([0, 1, 3, 5])                     # (0,0) (0,1) (1,1) (2,1): not (1,0), (2,0)
+    basis = TriangularConfig(cores=[2]).build(Box([0.0], [1.0], [False]))
+    state = np.zeros((len(seen), 1))
+    factored, plain = FactoredLinearQ(basis, components, normalised_step=True), LinearQ(basis, 6, normalised_step=True)
+    for q in (factored, plain):
+        for _ in range(2000):
+            q.step(state, seen, reward[seen], state, np.zeros(len(seen)), 0.9, 0.5)
+    assert factored.theta.shape == (2, 5)
+    np.testing.assert_allclose(factored.values(np.zeros((1, 1)))[0], reward, atol=1e-9)
+    np.testing.assert_allclose(plain.values(np.zeros((1, 1)))[0, seen], reward[seen], atol=1e-9)
+    np.testing.assert_array_equal(plain.values(np.zeros((1, 1)))[0, [2, 4]], 0.0)
+    with pytest.raises(ValueError, match="factored_actions: only a linear basis"):
+        ERQLearningParams(approximator={"kind": "network", "hidden": [8]}, factored_actions=True)
+    problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
+    with pytest.raises(ValueError, match="two or more action dimensions"):
+        ERQLearning(ERQLearningParams(**ER_PARAMS, factored_actions=True), problem, np.random.default_rng(0))
+
+
 def test_mirror_learns_each_transition_and_its_mirror_image():
     """`mirror`: a transition (x, u, r, x') is learned together with (signs x, -u, r, signs x'),
     bit for bit as a batch of the two without it; the step counter counts real transitions.
@@ -307,7 +369,8 @@ def test_a_network_learner_is_not_called_diverged_before_any_reward_gives_a_scal
 def test_double_q_bootstraps_from_the_target_networks_value_of_the_online_networks_choice():
     """Output layers zeroed to biases: the online network prefers action 0 (Q = 1, 0), the target
     network values the actions 2 and 7. Double Q-learning bootstraps from the target's value of
-    the online choice (2), plain DQN from the target's max (7)."""
+    the online choice (2), plain DQN from the target's max (7). Advantage learning (kappa 0.5)
+    also takes kappa times the target's gap at the state, 7 - 2 for the action taken (0)."""
     import torch
 
     from controllers.approximate_rl.network_q import NetworkQ
@@ -315,17 +378,19 @@ def test_double_q_bootstraps_from_the_target_networks_value_of_the_online_networ
     box = Box([0.0, 0.0], [1.0, 1.0], [False, False])
     state = np.array([[0.3, 0.6]])
     deltas = {}
-    for double in (False, True):
-        q = NetworkQ(box, 2, NetworkConfig(hidden=[8], dtype="float64"), seed=0, learning_rate=1e-3, double=double)
+    for double, advantage in ((False, 0.0), (True, 0.0), (False, 0.5)):
+        q = NetworkQ(box, 2, NetworkConfig(hidden=[8], dtype="float64"), seed=0, learning_rate=1e-3, double=double,
+                     advantage=advantage)
         q.keep_target()
         for net, bias in ((q.net, [1.0, 0.0]), (q.target_net, [2.0, 7.0])):
             out = net.layers[-1]
             with torch.no_grad():
                 out.weight.zero_()
                 out.bias.copy_(torch.tensor(bias, dtype=torch.float64))
-        deltas[double] = q.step(state, np.array([0]), np.array([0.5]), state, np.array([1.0]), 0.9, 1e-3)
-    np.testing.assert_allclose(deltas[False], [0.5 + 0.9 * 7.0 - 1.0])
-    np.testing.assert_allclose(deltas[True], [0.5 + 0.9 * 2.0 - 1.0])
+        deltas[double, advantage] = q.step(state, np.array([0]), np.array([0.5]), state, np.array([1.0]), 0.9, 1e-3)
+    np.testing.assert_allclose(deltas[False, 0.0], [0.5 + 0.9 * 7.0 - 1.0])
+    np.testing.assert_allclose(deltas[True, 0.0], [0.5 + 0.9 * 2.0 - 1.0])
+    np.testing.assert_allclose(deltas[False, 0.5], [0.5 + 0.9 * 7.0 - 0.5 * (7.0 - 2.0) - 1.0])
     network = {**ER_PARAMS, "approximator": {"kind": "network", "hidden": [8]}, "double_q": True}
     with pytest.raises(ValueError, match="double_q: needs a target copy"):
         ERQLearningParams(**{**network, "target_update_every": 0})

@@ -11,7 +11,12 @@ transition, the per-step numpy overhead shared by K (`overlap: compounded` keeps
 parameter's step what sequential steps would take). A linear basis' features of the database
 are computed once per stored transition (`replay.FeatureCache`). With `n_step: n` a replayed
 transition's target is its n-step return from the database (`ReplayBuffer.n_step`); with `double_q` it
-bootstraps from the target parameters at the action the current ones choose. With a linear basis
+bootstraps from the target parameters at the action the current ones choose; with
+`advantage_learning: kappa` the target is advantage learning's, which widens the gaps between
+the actions' values by 1 / (1 - kappa) and keeps the greedy policy (`qfunctions`). With
+`factored_actions` a linear Q-function over a grid of several action dimensions is a sum of one
+column per value of each dimension (`qfunctions.FactoredLinearQ`): the walker's 343 voltage
+triples share 21 columns. With a linear basis
 (triangular, RBF, tiles) this is approximate Q-learning with ER; with `approximator: {kind:
 network}` and a target network it is DQN (Mnih et al. 2015). `act_batch` and `update_batch`
 take N environment copies in lockstep (`rlbench.vector`): their N new transitions and N x n
@@ -41,7 +46,7 @@ from pydantic import Field, model_validator
 
 from controllers.approximate_rl.discrete_q import ApproximateParams, DiscreteQController
 from controllers.approximate_rl.teaching import TeacherConfig, Teaching, inputs_problem
-from controllers.approximate_rl.qfunctions import LinearQ
+from controllers.approximate_rl.qfunctions import FactoredLinearQ, LinearQ
 from controllers.approximate_rl.replay import FeatureCache, ReplayBuffer
 from controllers.approximators import NetworkConfig, QApproximatorConfig
 from controllers.base import LearnerDiverged, Transition, TransitionBatch
@@ -68,7 +73,10 @@ class ERQLearningParams(ApproximateParams):
     the rewards of up to n stored steps and bootstraps from the state n steps on
     (`ReplayBuffer.n_step`; 1: the one-step target). double_q: bootstrap by double Q-learning,
     the target copy's value at the action the current parameters choose (a linear basis,
-    `LinearQ`, or a network, `network_q.NetworkQ`); needs a target copy. huber_delta: the
+    `LinearQ`, or a network, `network_q.NetworkQ`); needs a target copy. advantage_learning:
+    kappa in [0, 1), advantage learning's target (0: Q-learning's; Bellemare et al. use 0.9).
+    factored_actions: a linear basis' Q(x, u) as the sum over the action's dimensions of a
+    column per value (`FactoredLinearQ`; needs a grid over two or more action dimensions). huber_delta: the
     network loss' quadratic region (scaled reward units). mirror: one sign (+1 or -1) per entry of
     the learner's state, in its order, under a mirror symmetry that also flips the action's sign
     (the goalkeeper about its centre line: ball_y, ball_vy and the keeper's angle and rate flip);
@@ -94,6 +102,8 @@ class ERQLearningParams(ApproximateParams):
     n_step: int = Field(1, ge=1)
     overlap: Literal["mean", "compounded"] = "mean"
     double_q: bool = False
+    advantage_learning: float = Field(0.0, ge=0.0, lt=1.0)
+    factored_actions: bool = False
     reward_scale: float = Field(1.0, gt=0.0)
     huber_delta: float = Field(1.0, gt=0.0)
     normalised_step: bool = False
@@ -112,6 +122,8 @@ class ERQLearningParams(ApproximateParams):
                              f"overlap {self.overlap!r}")
         if self.double_q and not self.target_update_every:
             raise ValueError("double_q: needs a target copy (target_update_every >= 1)")
+        if self.factored_actions and isinstance(self.approximator, NetworkConfig):
+            raise ValueError("factored_actions: only a linear basis (triangular, RBF, tiles) sums per-dimension columns")
         if self.mirror is not None and any(sign not in (-1.0, 1.0) for sign in self.mirror):
             raise ValueError(f"mirror: each sign must be +1 or -1, got {self.mirror}")
         return self
@@ -137,10 +149,17 @@ class ERQLearning(Teaching, DiscreteQController):
 
             self.q = NetworkQ(self.box, m, params.approximator, int(rng.integers(2**31)),
                               scalar_value(params.learning_rate, 0, 0), params.huber_delta,
-                              params.double_q)
+                              params.double_q, params.advantage_learning)
+        elif params.factored_actions:
+            components = self.actions.components
+            if components is None or components.shape[1] < 2:
+                raise ValueError("factored_actions: needs the actions as a grid over two or more action dimensions, "
+                                 f"got {m} actions of {self.actions.values.shape[1]} dimension(s)")
+            self.q = FactoredLinearQ(params.approximator.build(self.box), components, params.normalised_step,
+                                     params.overlap, params.double_q, params.advantage_learning)
         else:
             self.q = LinearQ(params.approximator.build(self.box), m, params.normalised_step, params.overlap,
-                             params.double_q)
+                             params.double_q, params.advantage_learning)
         if params.target_update_every:
             self.q.keep_target()
         if params.policy_average is not None:

@@ -4,7 +4,9 @@ the mean (importance-weighted) Huber loss of a batch's TD errors
 the same interface as `qfunctions.LinearQ`. With `double` the bootstrap is double Q-learning's
 (van Hasselt et al. 2016): the online network picks the next action, the target network values it,
     delta_b = r_b + gamma c_b Q(x'_b, argmax_j' Q(x'_b, u_j'; theta); theta^-) - Q(x_b, u_j_b; theta),
-which curbs the max operator's overestimation. With `keep_average` an exponential (Polyak) average
+which curbs the max operator's overestimation. With `advantage` kappa the target is advantage
+learning's, as `qfunctions.LinearQ`'s: less kappa (max_j Q(x_b, u_j; theta^-) - Q(x_b, u_j_b; theta^-)).
+With `keep_average` an exponential (Polyak) average
 of the online network's parameters is kept beside it (`update_average`; `values(states,
 averaged=True)` reads it), as `qfunctions.LinearQ`'s. Its own module, since it loads torch: a learner
 imports it only when its approximator is a network.
@@ -26,12 +28,15 @@ class NetworkQ:
     """Q(x, .) = an MLP's outputs, trained by Adam on the Huber loss of TD errors (DQN)."""
 
     def __init__(self, box: Box, n_actions: int, config: NetworkConfig, seed: int, learning_rate: float,
-                 huber_delta: float = 1.0, double: bool = False):
+                 huber_delta: float = 1.0, double: bool = False, advantage: float = 0.0):
+        if not 0.0 <= advantage < 1.0:
+            raise ValueError(f"advantage: kappa must lie in [0, 1), got {advantage!r}")
         self.net = config.build(box, n_actions, seed)
         self.target_net: QNetwork | None = None
         self.average_net: QNetwork | None = None
         self.huber_delta = float(huber_delta)
         self.double = bool(double)
+        self.advantage = float(advantage)
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=learning_rate)
 
     def values(self, states: np.ndarray, averaged: bool = False) -> np.ndarray:
@@ -76,7 +81,10 @@ class NetworkQ:
                 best_next = next_values.gather(1, chosen)[:, 0].double().numpy()
             else:
                 best_next = next_values.max(dim=1).values.double().numpy()
-        targets = rewards + gamma * continues * best_next
+            targets = rewards + gamma * continues * best_next
+            if self.advantage:
+                values = bootstrap(bootstrap.encode(states)).double().numpy()
+                targets = targets - self.advantage * (values.max(axis=1) - values[np.arange(len(actions)), actions])
         return self.regress(states, actions, targets, learning_rate, weights)
 
     def regress(self, states, actions, targets, learning_rate: float, weights: np.ndarray | None = None) -> np.ndarray:
