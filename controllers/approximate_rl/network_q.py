@@ -19,6 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 import torch
 
+from controllers.approximate_rl.qfunctions import action_gaps
 from controllers.approximators import NetworkConfig
 from controllers.approximators.base import Box
 from controllers.approximators.network import QNetwork
@@ -84,7 +85,7 @@ class NetworkQ:
             targets = rewards + gamma * continues * best_next
             if self.advantage:
                 values = bootstrap(bootstrap.encode(states)).double().numpy()
-                targets = targets - self.advantage * (values.max(axis=1) - values[np.arange(len(actions)), actions])
+                targets = targets - self.advantage * action_gaps(values, actions)
         return self.regress(states, actions, targets, learning_rate, weights)
 
     def regress(self, states, actions, targets, learning_rate: float, weights: np.ndarray | None = None) -> np.ndarray:

@@ -51,6 +51,11 @@ import numpy as np
 from controllers.approximators import LinearBasis, SparseFeatures, basis_from_state_dict
 
 
+def action_gaps(values: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """max_j Q(x_b, u_j) - Q(x_b, u_j_b) (B,) of values (B, M): advantage learning's gap."""
+    return values.max(axis=1) - values[np.arange(len(actions)), actions]
+
+
 class LinearQ:
     """Q(x, u_j) = phi(x)' theta[:, j]; theta (n_features, M), optionally a target copy."""
 
@@ -111,7 +116,7 @@ class LinearQ:
         targets = rewards + gamma * continues * best_next
         if self.advantage:
             values = self._action_values(phi, bootstrap)
-            targets = targets - self.advantage * (values.max(axis=1) - values[np.arange(len(actions)), actions])
+            targets = targets - self.advantage * action_gaps(values, actions)
         return targets - q_taken
 
     def _action_values(self, phi: SparseFeatures, theta: np.ndarray) -> np.ndarray:
