@@ -102,7 +102,7 @@ def test_factored_q_sums_a_column_per_action_dimension_and_generalises_to_unseen
     """A 3 x 2 grid of 2-D actions; one-step (terminal) rewards additive in the two dimensions.
     Trained on 4 of the 6 pairs (every value of each dimension seen), the factored Q-function
     reaches the exact rewards of all 6, the two pairs it never saw included; the plain one
-    leaves those at 0."""
+    leaves those at 0. A network whose outputs are summed the same way reaches them too."""
     from dm_env import specs
 
     from controllers.actions import ActionGridConfig, ActionSet
@@ -127,8 +127,21 @@ def test_factored_q_sums_a_column_per_action_dimension_and_generalises_to_unseen
     np.testing.assert_allclose(factored.values(np.zeros((1, 1)))[0], reward, atol=1e-9)
     np.testing.assert_allclose(plain.values(np.zeros((1, 1)))[0, seen], reward[seen], atol=1e-9)
     np.testing.assert_array_equal(plain.values(np.zeros((1, 1)))[0, [2, 4]], 0.0)
-    with pytest.raises(ValueError, match="factored_actions: only a linear basis"):
-        ERQLearningParams(approximator={"kind": "network", "hidden": [8]}, factored_actions=True)
+    # A network with one output per value of each dimension (action branching): the same sums,
+    # fitted by Adam on the seen pairs; the unseen pairs' values follow from them
+    # (Q(1, 0) = r(1, 1) - r(0, 1) + r(0, 0) under any split of the sums).
+    from controllers.approximate_rl.network_q import NetworkQ
+    from controllers.approximators import NetworkConfig
+    network = NetworkQ(Box([0.0], [1.0], [False]), 6, NetworkConfig(hidden=[8], dtype="float64"), seed=0,
+                       learning_rate=1e-2, components=components)
+    assert network.net.layers[-1].out_features == 5
+    for _ in range(3000):
+        network.regress(state, seen, reward[seen], 1e-2)
+    np.testing.assert_allclose(network.values(np.zeros((1, 1)))[0], reward, atol=1e-3)
+    restored = NetworkQ(Box([0.0], [1.0], [False]), 6, NetworkConfig(hidden=[8], dtype="float64"), seed=1,
+                        learning_rate=1e-2, components=components)
+    restored.load_state_dict(network.state_dict())
+    np.testing.assert_array_equal(restored.values(np.zeros((1, 1))), network.values(np.zeros((1, 1))))
     problem = describe(suite.load("dcsc_pendulum", "swingup", {"random": 0}))
     with pytest.raises(ValueError, match="two or more action dimensions"):
         ERQLearning(ERQLearningParams(**ER_PARAMS, factored_actions=True), problem, np.random.default_rng(0))

@@ -14,9 +14,9 @@ transition's target is its n-step return from the database (`ReplayBuffer.n_step
 bootstraps from the target parameters at the action the current ones choose; with
 `advantage_learning: kappa` the target is advantage learning's, which widens the gaps between
 the actions' values by 1 / (1 - kappa) and keeps the greedy policy (`qfunctions`). With
-`factored_actions` a linear Q-function over a grid of several action dimensions is a sum of one
-column per value of each dimension (`qfunctions.FactoredLinearQ`): the walker's 343 voltage
-triples share 21 columns. With a linear basis
+`factored_actions` a Q-function over a grid of several action dimensions is a sum of one
+column per value of each dimension (`qfunctions.FactoredLinearQ`; a network's outputs likewise,
+`network.QNetwork`): the walker's 343 voltage triples share 21 columns. With a linear basis
 (triangular, RBF, tiles) this is approximate Q-learning with ER; with `approximator: {kind:
 network}` and a target network it is DQN (Mnih et al. 2015). `act_batch` and `update_batch`
 take N environment copies in lockstep (`rlbench.vector`): their N new transitions and N x n
@@ -75,8 +75,9 @@ class ERQLearningParams(ApproximateParams):
     the target copy's value at the action the current parameters choose (a linear basis,
     `LinearQ`, or a network, `network_q.NetworkQ`); needs a target copy. advantage_learning:
     kappa in [0, 1), advantage learning's target (0: Q-learning's; Bellemare et al. use 0.9).
-    factored_actions: a linear basis' Q(x, u) as the sum over the action's dimensions of a
-    column per value (`FactoredLinearQ`; needs a grid over two or more action dimensions). huber_delta: the
+    factored_actions: Q(x, u) as the sum over the action's dimensions of a column per value
+    (a linear basis: `FactoredLinearQ`; a network: one output per value, `QNetwork`'s
+    components; needs a grid over two or more action dimensions). huber_delta: the
     network loss' quadratic region (scaled reward units). mirror: one sign (+1 or -1) per entry of
     the learner's state, in its order, under a mirror symmetry that also flips the action's sign
     (the goalkeeper about its centre line: ball_y, ball_vy and the keeper's angle and rate flip);
@@ -122,8 +123,6 @@ class ERQLearningParams(ApproximateParams):
                              f"overlap {self.overlap!r}")
         if self.double_q and not self.target_update_every:
             raise ValueError("double_q: needs a target copy (target_update_every >= 1)")
-        if self.factored_actions and isinstance(self.approximator, NetworkConfig):
-            raise ValueError("factored_actions: only a linear basis (triangular, RBF, tiles) sums per-dimension columns")
         if self.mirror is not None and any(sign not in (-1.0, 1.0) for sign in self.mirror):
             raise ValueError(f"mirror: each sign must be +1 or -1, got {self.mirror}")
         return self
@@ -143,18 +142,20 @@ class ERQLearning(Teaching, DiscreteQController):
         self.build_teacher(params.teacher, problem, rng)   # the whole observation
         self.exploration = params.exploration
         m = len(self.actions)
+        components = None
+        if params.factored_actions:
+            components = self.actions.components
+            if components is None or components.shape[1] < 2:
+                raise ValueError("factored_actions: needs the actions as a grid over two or more action dimensions, "
+                                 f"got {m} actions of {self.actions.values.shape[1]} dimension(s)")
         if isinstance(params.approximator, NetworkConfig):
             # torch, loaded only for a network
             from controllers.approximate_rl.network_q import NetworkQ
 
             self.q = NetworkQ(self.box, m, params.approximator, int(rng.integers(2**31)),
                               scalar_value(params.learning_rate, 0, 0), params.huber_delta,
-                              params.double_q, params.advantage_learning)
-        elif params.factored_actions:
-            components = self.actions.components
-            if components is None or components.shape[1] < 2:
-                raise ValueError("factored_actions: needs the actions as a grid over two or more action dimensions, "
-                                 f"got {m} actions of {self.actions.values.shape[1]} dimension(s)")
+                              params.double_q, params.advantage_learning, components)
+        elif components is not None:
             self.q = FactoredLinearQ(params.approximator.build(self.box), components, params.normalised_step,
                                      params.overlap, params.double_q, params.advantage_learning)
         else:

@@ -6,7 +6,8 @@ the same interface as `qfunctions.LinearQ`. With `double` the bootstrap is doubl
     delta_b = r_b + gamma c_b Q(x'_b, argmax_j' Q(x'_b, u_j'; theta); theta^-) - Q(x_b, u_j_b; theta),
 which curbs the max operator's overestimation. With `advantage` kappa the target is advantage
 learning's, as `qfunctions.LinearQ`'s: less kappa (max_j Q(x_b, u_j; theta^-) - Q(x_b, u_j_b; theta^-)).
-With `keep_average` an exponential (Polyak) average
+With `components` the network's Q(x, u) is a sum of one output per value of each action
+dimension (`QNetwork`: action branching). With `keep_average` an exponential (Polyak) average
 of the online network's parameters is kept beside it (`update_average`; `values(states,
 averaged=True)` reads it), as `qfunctions.LinearQ`'s. Its own module, since it loads torch: a learner
 imports it only when its approximator is a network.
@@ -29,10 +30,11 @@ class NetworkQ:
     """Q(x, .) = an MLP's outputs, trained by Adam on the Huber loss of TD errors (DQN)."""
 
     def __init__(self, box: Box, n_actions: int, config: NetworkConfig, seed: int, learning_rate: float,
-                 huber_delta: float = 1.0, double: bool = False, advantage: float = 0.0):
+                 huber_delta: float = 1.0, double: bool = False, advantage: float = 0.0,
+                 components: np.ndarray | None = None):
         if not 0.0 <= advantage < 1.0:
             raise ValueError(f"advantage: kappa must lie in [0, 1), got {advantage!r}")
-        self.net = config.build(box, n_actions, seed)
+        self.net = config.build(box, n_actions, seed, components)
         self.target_net: QNetwork | None = None
         self.average_net: QNetwork | None = None
         self.huber_delta = float(huber_delta)

@@ -21,8 +21,9 @@ class NetworkConfig(Params):
     activation: Literal["relu", "tanh", "elu"] = "relu"
     dtype: Literal["float32", "float64"] = "float32"
 
-    def build(self, box: Box, n_outputs: int, seed: int) -> QNetwork:
+    def build(self, box: Box, n_outputs: int, seed: int, components=None) -> QNetwork:
+        """The network; `components` (n_outputs, D) sums one output per action component (`QNetwork`)."""
         # torch, loaded only when a network is built
         from controllers.approximators.network import QNetwork
 
-        return QNetwork(box, n_outputs, self, seed)
+        return QNetwork(box, n_outputs, self, seed, components)
