@@ -2,7 +2,8 @@
 against a hand-written tabular SARSA(lambda) on one-hot features, the shared-hash fast path equal
 to the tile coding, and short learning runs on walker/walk over three seeds that a broken learner fails;
 Watkins' Q(lambda) (`target: q`): exact against a hand-written one on a scripted trajectory (its
-trace cuts) and converging to a chain's Q*."""
+trace cuts) and converging to a chain's Q*; the from-scratch network ER experiment's first 100
+trials against the same learner not learning."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -165,6 +166,25 @@ def test_er_experiment_learns_on_the_sarsa_experiments_state_features():
     result = run_episode(env, learner, explore=True, learn=True, discount=problem.discount, hold_steps=1)
     assert result.length > 5 and np.isfinite(learner.q.theta).all()
     assert np.count_nonzero(learner.q.theta != before) > 0
+
+
+def test_network_er_experiment_learns_to_stay_up_longer_than_without_learning():
+    """`walker_walk_dqn.yaml` from scratch, seed 0: 100 trials of its own learning. Its trials 80
+    to 100 last longer than the same trials of the control, the same learner and exploration with
+    learning disabled (its untrained network falls within about a second whatever epsilon does).
+    Judged on the mean of 20 trials (one trial is chaotic). Measured with MuJoCo 4.2.0: 43.6 steps
+    (21.5 over its first 20 trials) against the control's 24.4 (22.2); the margin asked is 1.4x.
+    About 35 s of CPU."""
+    config = yaml.safe_load((EXPERIMENT.parent / "walker_walk_dqn.yaml").read_text())
+    lengths = {}
+    for learn in (True, False):
+        env = suite.load("walker", "walk", task_kwargs={**config["task"]["kwargs"], "random": 0})
+        problem = describe(env)
+        learner = controllers.build(config["controller"]["name"], config["controller"]["params"], problem,
+                                    np.random.default_rng(0))
+        lengths[learn] = np.array([run_episode(env, learner, explore=True, learn=learn, discount=problem.discount,
+                                               hold_steps=1).length for _ in range(100)])
+    assert lengths[True][80:].mean() > 1.4 * lengths[False][80:].mean(), lengths
 
 
 class ScriptedExploration:
