@@ -55,6 +55,15 @@ def log_grid(low: float, high: float, count: int) -> np.ndarray:
     return log_points(low, 0.0, high, count)
 
 
+def component_columns(components: np.ndarray) -> tuple[np.ndarray, int]:
+    """The columns (M, D) of a factored action value, one per value of each action dimension
+    laid side by side (dimension d's values after those of dimensions 0 .. d-1), and their
+    number sum_d m_d, for the actions' per-dimension indices `components` (M, D)."""
+    components = np.asarray(components, dtype=np.int64)
+    counts = components.max(axis=0) + 1
+    return components + np.concatenate([[0], np.cumsum(counts)[:-1]])[None, :], int(counts.sum())
+
+
 class ActionSet:
     """The M discrete actions of a problem: `values` (M, action_dim) in the spec's units.
 

@@ -48,6 +48,7 @@ from typing import Any, Literal, Mapping
 
 import numpy as np
 
+from controllers.actions import component_columns
 from controllers.approximators import LinearBasis, SparseFeatures, basis_from_state_dict
 
 
@@ -192,10 +193,8 @@ class FactoredLinearQ(LinearQ):
 
     def __init__(self, basis: LinearBasis, components: np.ndarray, normalised_step: bool = False,
                  overlap: Literal["mean", "compounded"] = "mean", double: bool = False, advantage: float = 0.0):
-        components = np.asarray(components, dtype=np.int64)
-        counts = components.max(axis=0) + 1
-        self.columns = components + np.concatenate([[0], np.cumsum(counts)[:-1]])[None, :]   # (M, D)
-        super().__init__(basis, int(counts.sum()), normalised_step, overlap, double, advantage)
+        self.columns, n_columns = component_columns(components)   # (M, D)
+        super().__init__(basis, n_columns, normalised_step, overlap, double, advantage)
 
     def _action_values(self, phi: SparseFeatures, theta: np.ndarray) -> np.ndarray:
         return phi.dot(theta)[:, self.columns].sum(axis=2)

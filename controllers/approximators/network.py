@@ -21,6 +21,7 @@ from typing import Any, Mapping
 import numpy as np
 import torch
 
+from controllers.actions import component_columns
 from controllers.approximators.base import Box
 from controllers.approximators.network_config import NetworkConfig
 
@@ -43,9 +44,7 @@ class QNetwork(torch.nn.Module):
             if self.components.ndim != 2 or self.components.shape[0] != self.n_outputs:
                 raise ValueError(f"components: expected ({self.n_outputs}, D) action indices, got shape "
                                  f"{self.components.shape}")
-            counts = self.components.max(axis=0) + 1
-            columns = self.components + np.concatenate([[0], np.cumsum(counts)[:-1]])[None, :]
-            n_last = int(counts.sum())
+            columns, n_last = component_columns(self.components)
             incidence = np.zeros((n_last, self.n_outputs))
             np.put_along_axis(incidence.T, columns, 1.0, axis=1)
         else:
