@@ -285,7 +285,8 @@ def event_candidates(x: np.ndarray, y: np.ndarray, may_touch: np.ndarray, field:
 def step_reward(event_reward, voltage, voltage_limit: float):
     """A step's reward: the event's (`EVENT_REWARDS`) less the effort penalty EFFORT_WEIGHT
     (u / u_max)^2 of the applied voltage u (V); floats, or arrays over rows."""
-    return event_reward - EFFORT_WEIGHT * (voltage / voltage_limit) ** 2
+    ratio = voltage / voltage_limit
+    return event_reward - EFFORT_WEIGHT * (ratio * ratio)   # a product, not libm's pow: one rounding in both
 
 
 def intercept(ball: np.ndarray) -> np.ndarray:
