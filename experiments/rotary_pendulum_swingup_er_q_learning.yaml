@@ -2,7 +2,7 @@ name: rotary_pendulum_swingup_er_q_learning
 description: >-
   The headline learner on the QUBE-Servo 2 Furuta pendulum swing-up: approximate Q-learning with
   experience replay and a target copy of the parameters, on a 4-D triangular fuzzy partition
-  (7x15x7x15 cores, logarithmically dense near upright and at rest) with 7 voltages
+  (5x9x5x9 cores, logarithmically dense near upright and at rest) with 7 voltages
   {0, +-1, +-3, +-10} V. Every 16 steps the 16 new transitions and 20 replayed ones for each take
   one batched gradient TD step (overlap: compounded); each replayed target is its 8-step return
   (n_step: 8). The learner discounts with gamma 0.995 (the task's reward and success region
@@ -19,7 +19,7 @@ task:
 controller:
   name: er_q_learning_approx
   params:
-    approximator: {kind: triangular, cores: [7, 15, 7, 15], spacing: log}   # 6x14x7x15 = 8 820 MFs (both angles periodic)
+    approximator: {kind: triangular, cores: [5, 9, 5, 9], spacing: log}     # 4x8x5x9 = 1 440 MFs (both angles periodic)
     actions: {kind: values, values: [-10, -3, -1, 0, 1, 3, 10]}            # finer near 0 than 5 log-spaced (+-2.4, +-10 V)
     gamma: 0.995           # the learner's; the task's reward, discount (0.99) and region are unchanged
     learning_rate: {start: 0.2, decay: 0.992, per: trial, floor: 0.05}
