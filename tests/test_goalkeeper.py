@@ -8,9 +8,11 @@ projection mode, which test_perception.py checks against the rendered pipeline.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import controllers
 from rlbench import suite
@@ -276,6 +278,26 @@ def test_er_q_learning_improves_the_block_rate_over_its_first_episodes():
         run_episode(env, learner, explore=True, learn=True, discount=goalkeeper.DISCOUNT, hold_steps=1)
     after = block_rate(shots(), learner, 30)
     assert after >= before + 0.5, (before, after)
+
+
+def test_raw_estimate_network_learner_blocks_more_than_its_untrained_self():
+    """`goalkeeper_block_raw_dqn.yaml` (an MLP over the camera's raw estimate and the encoder, no
+    interception feature), seed 0: after 100 of its training shots (projected camera) the greedy
+    keeper blocks clearly more of 40 fixed shots than the same learner untrained. Measured with
+    MuJoCo 4.2.0: 0.53 against 0.13; the experiment's 100-shot evaluations over seeds 0-4 range
+    0.36 to 0.63, so the margin asked is 0.2. About 25 s of CPU."""
+    experiment = Path(__file__).resolve().parents[1] / "experiments" / "goalkeeper_block_raw_dqn.yaml"
+    config = yaml.safe_load(experiment.read_text())
+    options = config["task"]["kwargs"]
+    env = suite.load("goalkeeper", "block", {"random": 0, **options})
+    learner = controllers.build(config["controller"]["name"], config["controller"]["params"], describe(env),
+                                np.random.default_rng(0))
+    shots = lambda: suite.load("goalkeeper", "block", {"random": 9, **options})   # noqa: E731
+    before = block_rate(shots(), learner, 40)
+    for _ in range(100):
+        run_episode(env, learner, explore=True, learn=True, discount=goalkeeper.DISCOUNT, hold_steps=1)
+    after = block_rate(shots(), learner, 40)
+    assert after >= before + 0.2, (before, after)
 
 
 def test_reach_reads_the_first_evaluation_that_met_the_criterion(tmp_path):
