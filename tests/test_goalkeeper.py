@@ -253,6 +253,16 @@ def block_rate(env, controller, shots):
     return blocked / on_target
 
 
+def block_rates_before_and_after_training(task, options, learner, training_shots, judged_shots):
+    """(block rate before, after): the greedy `learner` on `judged_shots` fixed shots (seed 9),
+    before and after `training_shots` exploring, learning episodes of `task` (seed 0)."""
+    env = suite.load("goalkeeper", task, {"random": 0, **options})
+    before = block_rate(suite.load("goalkeeper", task, {"random": 9, **options}), learner, judged_shots)
+    for _ in range(training_shots):
+        run_episode(env, learner, explore=True, learn=True, discount=goalkeeper.DISCOUNT, hold_steps=1)
+    return before, block_rate(suite.load("goalkeeper", task, {"random": 9, **options}), learner, judged_shots)
+
+
 @pytest.mark.parametrize("params, blocks_most", [({}, True), ({"kp": 4.0}, False)])
 def test_geometric_baseline_blocks_most_on_target_shots(params, blocks_most):
     """The baseline on 40 camera-observed shots; a too-weak servo (kp 4 V/rad) fails the same check."""
@@ -272,11 +282,7 @@ def test_er_q_learning_improves_the_block_rate_over_its_first_episodes():
               "approximator": {"kind": "tiles", "tiles": [8, 3, 2, 5], "tilings": 8}, "actions": {"count": 3},
               "learning_rate": 0.5, "normalised_step": True, "exploration": {"epsilon": 0.1}, "replays_per_step": 10}
     learner = controllers.build("er_q_learning_approx", params, describe(env), np.random.default_rng(0))
-    shots = lambda: suite.load("goalkeeper", "block_oracle", {"random": 9, **options})   # noqa: E731
-    before = block_rate(shots(), learner, 30)
-    for _ in range(40):
-        run_episode(env, learner, explore=True, learn=True, discount=goalkeeper.DISCOUNT, hold_steps=1)
-    after = block_rate(shots(), learner, 30)
+    before, after = block_rates_before_and_after_training("block_oracle", options, learner, 40, 30)
     assert after >= before + 0.5, (before, after)
 
 
@@ -292,11 +298,7 @@ def test_raw_estimate_network_learner_blocks_more_than_its_untrained_self():
     env = suite.load("goalkeeper", "block", {"random": 0, **options})
     learner = controllers.build(config["controller"]["name"], config["controller"]["params"], describe(env),
                                 np.random.default_rng(0))
-    shots = lambda: suite.load("goalkeeper", "block", {"random": 9, **options})   # noqa: E731
-    before = block_rate(shots(), learner, 40)
-    for _ in range(100):
-        run_episode(env, learner, explore=True, learn=True, discount=goalkeeper.DISCOUNT, hold_steps=1)
-    after = block_rate(shots(), learner, 40)
+    before, after = block_rates_before_and_after_training("block", options, learner, 100, 40)
     assert after >= before + 0.2, (before, after)
 
 
