@@ -210,6 +210,43 @@ def test_the_delivered_policy_is_the_one_judged_in_the_summary(final_policy, tmp
     assert summary["eval_success_rate"] == figures["success_rate"]
 
 
+@pytest.mark.parametrize("seed", [0, 5])
+def test_training_ends_once_a_policy_meets_the_criterion_on_more_fresh_episodes(seed, tmp_path):
+    """`training.stop_when_solved: 10`: after an evaluation meets the criterion the same policy
+    plays 10 more fresh episodes; training ends when they meet it too (seed 0: at its first
+    such evaluation), and goes on when they do not (seed 5's evaluations meet it four times, its
+    policies never on 10 more episodes). Evaluations never change training, so a run without
+    the switch logs the same evaluations. The latest policy is then judged again on the next
+    evaluation seed, and a resumed run trains no further."""
+    quiet = {**LEARNER, "seed": seed, "recording": {"enabled": False}}
+    training = {"episodes": 30, "eval_every": 1, "checkpoint_every": 4}
+    whole = Run.create(config_lib.validate({**quiet, "training": training}), tmp_path / "whole", tmp_path, quiet=True)
+    whole.train()
+    met = [float(row["success_rate"]) >= 1.0 for row in _csv(tmp_path / "whole" / "eval.csv")]
+    config = config_lib.validate({**quiet, "training": {**training, "stop_when_solved": 10}})
+    run = Run.create(config, tmp_path / "stopped", tmp_path, quiet=True)
+    summary = run.train()
+    evals = _csv(tmp_path / "stopped" / "eval.csv")
+    assert evals == _csv(tmp_path / "whole" / "eval.csv")[:len(evals)]
+    assert summary["episodes"] == len(evals) == len(_csv(tmp_path / "stopped" / "metrics.csv"))
+    if seed == 5:
+        assert sum(met) == 4 and summary["solved_at_episode"] is None and summary["episodes"] == 30
+        assert summary["final_policy"] == "latest"
+        return
+    assert summary["solved_at_episode"] == len(evals) == met.index(True) + 1
+    assert summary["final_policy"] == (f"latest (training ended after episode {len(evals)}: its evaluation and "
+                                       "10 more episodes met the criterion)")
+    judge = lambda episodes, *stream: experiment.evaluate(  # noqa: E731
+        config, run.controller, episodes, experiment.seed_for(config.seed, experiment.EVAL_ENV, *stream),
+        run.hold_steps, run.problem.discount)[0]
+    assert judge(10, len(evals) - 1, experiment.CONFIRMATION)["success_rate"] == 1.0
+    fresh = judge(config.evaluation.episodes, len(evals))
+    assert summary["eval_mean_return"] == fresh["mean_return"]
+    assert summary["eval_success_rate"] == fresh["success_rate"]
+    again = Run.open(tmp_path / "stopped", quiet=True, overrides=["training.episodes=40"]).train()
+    assert again["episodes"] == len(evals) and len(_csv(tmp_path / "stopped" / "eval.csv")) == len(evals)
+
+
 @pytest.mark.parametrize("signal_number", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_training_at_the_episode_boundary_with_a_checkpoint_there(signal_number, tmp_path,
                                                                                   monkeypatch, capsys):

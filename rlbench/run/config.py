@@ -46,6 +46,11 @@ class TrainingConfig(Section):
                               "summary.json: the last one trained, or the one of the best evaluation "
                               "(checkpoint/best.npz: the highest success.metric, ties broken by mean return), "
                               "judged again on fresh evaluation episodes")
+    stop_when_solved: int = Field(
+        0, ge=0, description="M > 0: once an evaluation meets the success criterion (success.metric >= "
+                             "success.threshold), the same policy is judged on M more fresh episodes; when they "
+                             "meet it too, training ends, and the latest policy is delivered, judged once more on "
+                             "fresh evaluation episodes. 0: train all the episodes")
 
 
 class EvaluationConfig(Section):

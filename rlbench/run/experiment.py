@@ -33,11 +33,12 @@ CHECKPOINT = "checkpoint"
 LATEST = "latest.npz"        # the checkpoint: controller, loop position, training env generator
 BEST = "best.npz"            # the controller of the best evaluation
 RUNNER_JSON = "runner.json"  # a readable copy of the loop position
+CONFIRMATION = 1             # the sub-stream of evaluation i's seeds that `training.stop_when_solved` confirms on
 RUNNER_STATE = ("episode", "env_steps", "wall_s", "evaluations", "prepared", "prepare_figures", "best_return",
-                "best_metric", "best_episode", "last_eval", "resumes")
+                "best_metric", "best_episode", "last_eval", "resumes", "solved_at")
 # what checkpoints made before these were kept restore them as (best_metric None: such a run goes
 # on picking its best evaluation by mean return alone, as it did)
-RUNNER_STATE_DEFAULTS = {"best_metric": None, "best_episode": None}
+RUNNER_STATE_DEFAULTS = {"best_metric": None, "best_episode": None, "solved_at": None}
 
 
 class WriteFailed(RuntimeError):
@@ -88,6 +89,7 @@ class Run:
         self.best_metric = -math.inf       # ... its success metric (`success.metric`; compared first)
         self.best_episode: int | None = None   # ... and the training episodes before it
         self.last_eval: dict[str, float] | None = None
+        self.solved_at: int | None = None   # the episode after which `training.stop_when_solved` ended training
         self.resumes = 0
         self.restored = False      # from a checkpoint
         self._logs_trimmed = False  # the logs hold no rows beyond the loop position
@@ -213,7 +215,7 @@ class Run:
                 artifacts.log_snapshots(self.controller, self.episode)
             bar = tqdm(total=cfg.training.episodes, initial=self.episode, desc=cfg.name, unit="ep",
                        disable=self.quiet or cfg.training.episodes == 0, dynamic_ncols=True)
-            while self.episode < cfg.training.episodes:
+            while self.episode < cfg.training.episodes and self.solved_at is None:
                 record = cfg.recording.enabled and (self.episode % cfg.recording.every == 0
                                                     or self.episode == cfg.training.episodes - 1)  # the last too
                 result = run_episode(self.env, self.controller, explore=True, learn=self.controller.learns,
@@ -321,6 +323,8 @@ class Run:
         self.last_eval = row
         artifacts.log_evaluation(self.episode, row, results[0].trajectory)
         metric, mean_return = figures[self.config.success.metric], figures["mean_return"]
+        if metric >= self.config.success.threshold and self._confirmed():
+            self.solved_at = self.episode
         if self.best_metric is None:
             better = mean_return > self.best_return
         else:                                        # the criterion's metric first
@@ -329,6 +333,18 @@ class Run:
             self.best_return, self.best_episode = mean_return, self.episode
             self.best_metric = None if self.best_metric is None else metric
             self.controller.save(self.run_dir / CHECKPOINT / BEST)
+
+    def _confirmed(self) -> bool:
+        """`training.stop_when_solved: M`: whether the policy that has just met the criterion meets
+        it on M more fresh episodes too (seeds `seed_for(seed, EVAL_ENV, i, CONFIRMATION)` for
+        evaluation i); False when the switch is off."""
+        more = self.config.training.stop_when_solved
+        if more == 0:
+            return False
+        figures, _ = evaluate(self.config, self.controller, more,
+                              seed_for(self.config.seed, EVAL_ENV, self.evaluations - 1, CONFIRMATION),
+                              self.hold_steps, self.problem.discount, recorded=0)
+        return figures[self.config.success.metric] >= self.config.success.threshold
 
     def _checkpoint(self) -> None:
         """Save the controller, the training environment's random state and the loop position
@@ -348,25 +364,30 @@ class Run:
         """(the policy the run delivers, its final evaluation's figures, that evaluation's seed).
 
         `training.final_policy: latest`: the trained controller and its last evaluation. `best`:
-        the controller of the best evaluation (`best.npz`), judged once more on fresh episodes
-        (the next evaluation seed, every episode recorded), so its figures are not the ones it
-        was picked by."""
+        the controller of the best evaluation (`best.npz`). A policy picked by its evaluations
+        (the best one, or the latest once `training.stop_when_solved` ended training) is judged
+        once more on fresh episodes (the next evaluation seed, every episode recorded), so its
+        figures are not the ones it was picked by."""
         path = self.run_dir / CHECKPOINT / BEST
-        if self.config.training.final_policy == "latest" or not path.is_file():
+        if self.config.training.final_policy == "best" and path.is_file():
+            policy = copy.deepcopy(self.controller)
+            policy.load(path)
+            after = ("an evaluation whose episode was not recorded" if self.best_episode is None
+                     else f"the evaluation after training episode {self.best_episode}")
+            label, episode = f"best ({after})", self.episode if self.best_episode is None else self.best_episode
+        elif self.solved_at is not None:
+            policy, episode = self.controller, self.episode
+            label = (f"latest (training ended after episode {self.solved_at}: its evaluation and "
+                     f"{self.config.training.stop_when_solved} more episodes met the criterion)")
+        else:
             latest = DeliveredPolicy(self.controller, "latest", self.episode)
             return latest, {**(self.last_eval or {}), "policy": "latest"}, \
                 seed_for(self.config.seed, EVAL_ENV, self.evaluations - 1)
-        best = copy.deepcopy(self.controller)
-        best.load(path)
         seed = seed_for(self.config.seed, EVAL_ENV, self.evaluations)
         episodes = self.config.evaluation.episodes
-        figures, results = evaluate(self.config, best, episodes, seed, self.hold_steps, self.problem.discount,
+        figures, results = evaluate(self.config, policy, episodes, seed, self.hold_steps, self.problem.discount,
                                     recorded=episodes)
-        after = ("an evaluation whose episode was not recorded" if self.best_episode is None
-                 else f"the evaluation after training episode {self.best_episode}")
-        label = f"best ({after})"
-        delivered = DeliveredPolicy(best, label, self.episode if self.best_episode is None else self.best_episode,
-                                    [r.trajectory for r in results])
+        delivered = DeliveredPolicy(policy, label, episode, [r.trajectory for r in results])
         return delivered, {**figures, "policy": label}, seed
 
     def _summarise(self, status: str, error: str | None = None, judged: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -393,6 +414,8 @@ class Run:
         }
         if judged is not None:
             summary["final_policy"] = judged["policy"]
+        if self.config.training.stop_when_solved:
+            summary["solved_at_episode"] = self.solved_at   # where training ended (None: it did not)
         if error:
             summary["error"] = error
         rundir.write_json(self.run_dir / "summary.json", summary)
