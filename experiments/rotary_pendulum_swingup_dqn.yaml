@@ -6,7 +6,9 @@ description: >-
   mirror image (all four state entries and the voltage change sign: the Furuta pendulum's
   dynamics are odd and its reward and region even). The low-damping public parameter set (see
   rotary_pendulum_swingup_energy_lqr.yaml). The network counterpart of the linear ER learner
-  (docs/results_rotary_pendulum.md).
+  and, like it, evaluated after every episode: once an evaluation meets the whole success region
+  and the same policy meets it on 10 more fresh episodes, training ends and the run delivers
+  that latest policy, judged again on fresh episodes (docs/results_rotary_pendulum.md).
 seed: 0
 task:
   domain: rotary_pendulum
@@ -28,8 +30,9 @@ controller:
     snapshot_axes: [pendulum_angle, pendulum_velocity]
 training:
   episodes: 300
-  eval_every: 5
+  eval_every: 1
   checkpoint_every: 25
+  stop_when_solved: 10   # an evaluation met the region, and the same policy on 10 more fresh episodes: training ends
 evaluation:
   episodes: 3
 recording:

@@ -9,8 +9,10 @@ description: >-
   unchanged; the task's own discount is 0.99); epsilon and alpha decay per episode. Every
   transition is also learned as its mirror image (all four entries and the voltage change sign:
   the Furuta pendulum's dynamics are odd and its reward and region even). The
-  low-damping public parameter set; the run delivers the policy of its best evaluation
-  (training.final_policy: best). Results: docs/results_rotary_pendulum.md.
+  low-damping public parameter set. The run evaluates after every episode; once an evaluation
+  meets the whole success region and the same policy meets it on 10 more fresh episodes,
+  training ends (training.stop_when_solved) and the run delivers that latest policy, judged
+  again on fresh episodes. Results: docs/results_rotary_pendulum.md.
 seed: 0
 task:
   domain: rotary_pendulum
@@ -35,9 +37,9 @@ controller:
     snapshot_axes: [pendulum_angle, pendulum_velocity]
 training:
   episodes: 600
-  eval_every: 5
+  eval_every: 1
   checkpoint_every: 25
-  final_policy: best     # the policy of the best evaluation, judged again on fresh episodes
+  stop_when_solved: 10   # an evaluation met the region, and the same policy on 10 more fresh episodes: training ends
 evaluation:
   episodes: 3
 recording:
