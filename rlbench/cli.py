@@ -43,17 +43,19 @@ def _parser() -> argparse.ArgumentParser:
                        "(--set may only raise training.episodes or change recording.* and video.*)")
     train.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    evaluate = sub.add_parser("evaluate", help="evaluate a run's best (or latest) controller")
+    evaluate = sub.add_parser("evaluate", help="evaluate a run's delivered (or best, or latest) controller")
     evaluate.add_argument("run_dir", type=Path)
     evaluate.add_argument("--episodes", type=positive_int, default=10)
-    evaluate.add_argument("--checkpoint", choices=("best", "latest"), default="best")
+    evaluate.add_argument("--checkpoint", choices=("best", "latest"),
+                          help="default: the one the run delivers (its training.final_policy)")
     evaluate.add_argument("--seed", type=int, default=12345, help="seed of the evaluation episodes")
 
     render = sub.add_parser("render", help="render a run's controller to an mp4 (off-screen)")
     render.add_argument("run_dir", type=Path)
     render.add_argument("--out", type=Path, help="output file (default: RUN_DIR/video.mp4)")
     render.add_argument("--episodes", type=positive_int, default=1)
-    render.add_argument("--checkpoint", choices=("best", "latest"), default="best")
+    render.add_argument("--checkpoint", choices=("best", "latest"),
+                          help="default: the one the run delivers (its training.final_policy)")
     render.add_argument("--camera", help="camera name (default: the config's)")
 
     view = sub.add_parser("view", help="open a run's recording in the rerun viewer (or say how, when headless)")
@@ -134,22 +136,32 @@ def _train(args) -> int:
 
 
 def _evaluate(args) -> int:
-    from rlbench.run.experiment import CHECKPOINT, Run
+    from rlbench.run.experiment import Run
 
     run = Run.open(args.run_dir, quiet=True)
-    run.controller.load(args.run_dir / CHECKPOINT / f"{args.checkpoint}.npz")
+    checkpoint = _load_checkpoint(run, args)
     figures, _ = run.evaluate(args.episodes, args.seed)
-    print(json.dumps({"run_dir": str(args.run_dir), "checkpoint": args.checkpoint, "episodes": args.episodes,
+    print(json.dumps({"run_dir": str(args.run_dir), "checkpoint": checkpoint, "episodes": args.episodes,
                       **figures}, indent=2))
     return 0
 
 
+def _load_checkpoint(run, args) -> str:
+    """Load `--checkpoint` (default: the one the run delivers, its training.final_policy) into
+    the run's controller; returns its name."""
+    from rlbench.run.experiment import CHECKPOINT
+
+    name = args.checkpoint or run.config.training.final_policy
+    run.controller.load(args.run_dir / CHECKPOINT / f"{name}.npz")
+    return name
+
+
 def _render(args) -> int:
     from rlbench.run.assembly import make_env
-    from rlbench.run.experiment import CHECKPOINT, Run
+    from rlbench.run.experiment import Run
 
     run = Run.open(args.run_dir, quiet=True)
-    run.controller.load(args.run_dir / CHECKPOINT / f"{args.checkpoint}.npz")
+    _load_checkpoint(run, args)
     out = args.out or args.run_dir / "video.mp4"
     from rlbench.run import rundir
     from rlbench.run.artifacts import render_video

@@ -356,6 +356,19 @@ def test_evaluations_do_not_change_what_the_learner_learns(tmp_path):
     assert rows[0] == rows[1]
 
 
+@pytest.mark.parametrize("final_policy", ["latest", "best"])
+def test_evaluate_judges_the_delivered_checkpoint_unless_told_another(final_policy, tmp_path, capsys):
+    raw = {**LEARNER, "recording": {"enabled": False},
+           "training": {**LEARNER["training"], "final_policy": final_policy}}
+    Run.create(config_lib.validate(raw), tmp_path / "run", tmp_path, quiet=True).train()
+    said = {}
+    for checkpoint in (None, "latest", "best"):
+        assert main(["evaluate", str(tmp_path / "run"), "--episodes", "4",
+                     *(["--checkpoint", checkpoint] if checkpoint else [])]) == 0
+        said[checkpoint] = json.loads(capsys.readouterr().out)
+    assert said[None] == said[final_policy] and said[None]["checkpoint"] == final_policy
+
+
 def test_evaluating_a_run_keeps_every_row_it_has_logged(tmp_path, monkeypatch):
     raw = {**LEARNER, "training": {"episodes": 12, "eval_every": 2, "checkpoint_every": 4}}
     run = Run.create(config_lib.validate(raw), tmp_path / "run", tmp_path, quiet=True)
