@@ -55,7 +55,7 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--out", type=Path, help="output file (default: RUN_DIR/video.mp4)")
     render.add_argument("--episodes", type=positive_int, default=1)
     render.add_argument("--checkpoint", choices=("best", "latest"),
-                          help="default: the one the run delivers (its training.final_policy)")
+                        help="default: the one the run delivers (its training.final_policy)")
     render.add_argument("--camera", help="camera name (default: the config's)")
 
     view = sub.add_parser("view", help="open a run's recording in the rerun viewer (or say how, when headless)")
