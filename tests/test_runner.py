@@ -211,7 +211,7 @@ def test_the_delivered_policy_is_the_one_judged_in_the_summary(final_policy, tmp
 
 
 @pytest.mark.parametrize("seed", [0, 5])
-def test_training_ends_once_a_policy_meets_the_criterion_on_more_fresh_episodes(seed, tmp_path):
+def test_training_ends_once_a_policy_meets_the_criterion_on_more_fresh_episodes(seed, tmp_path, capsys):
     """`training.stop_when_solved: 10`: after an evaluation meets the criterion the same policy
     plays 10 more fresh episodes; training ends when they meet it too (seed 0: at its first
     such evaluation), and goes on when they do not (seed 5's evaluations meet it four times, its
@@ -224,15 +224,17 @@ def test_training_ends_once_a_policy_meets_the_criterion_on_more_fresh_episodes(
     whole.train()
     met = [float(row["success_rate"]) >= 1.0 for row in _csv(tmp_path / "whole" / "eval.csv")]
     config = config_lib.validate({**quiet, "training": {**training, "stop_when_solved": 10}})
-    run = Run.create(config, tmp_path / "stopped", tmp_path, quiet=True)
+    run = Run.create(config, tmp_path / "stopped", tmp_path, quiet=False)
     summary = run.train()
     evals = _csv(tmp_path / "stopped" / "eval.csv")
+    bar = capsys.readouterr().err.split("\r")[-1]   # the progress bar's last state
     assert evals == _csv(tmp_path / "whole" / "eval.csv")[:len(evals)]
     assert summary["episodes"] == len(evals) == len(_csv(tmp_path / "stopped" / "metrics.csv"))
     if seed == 5:
         assert sum(met) == 4 and summary["solved_at_episode"] is None and summary["episodes"] == 30
-        assert summary["final_policy"] == "latest"
+        assert summary["final_policy"] == "latest" and "30/30" in bar and "solved" not in bar
         return
+    assert f"{len(evals)}/{len(evals)}" in bar and "solved: training ended" in bar   # ended full, saying why
     assert summary["solved_at_episode"] == len(evals) == met.index(True) + 1
     assert summary["final_policy"] == (f"latest (training ended after episode {len(evals)}: its evaluation and "
                                        "10 more episodes met the criterion)")

@@ -235,6 +235,9 @@ class Run:
                 if stopping.requested():
                     self._checkpoint()
                     raise stopping.Stopped("after a training episode")
+            if self.solved_at is not None:   # training ended early: the bar ends full, at that episode
+                bar.total = self.episode
+                bar.set_postfix_str("solved: training ended")
             bar.close()
             if self.last_eval is None or self.last_eval["episode"] != self.episode:
                 self._evaluate(artifacts)
