@@ -234,6 +234,41 @@ def test_experiments_sweep_times_sb3_next_to_the_experiment_and_resumes(tmp_path
     assert sweep.sweep([str(short)], 1, tmp_path / "out", quiet=True, sb3=["dqn"]) == rows
 
 
+def test_a_capped_sb3_budget_is_its_own_result_and_bounds_the_runs_not_met(tmp_path):
+    sb3_mujoco()
+    from rlbench.bench import experiment_seeds as sweep
+    short = tmp_path / "spring_arm_short.yaml"   # 4 episodes, evaluated every 2
+    short.write_text(Path(SPRING_ARM).read_text().replace("episodes: 200", "episodes: 4").replace("eval_every: 20", "eval_every: 2"))
+    never = tmp_path / "never.yaml"   # a criterion no policy meets: every run is censored
+    never.write_text(short.read_text().replace("threshold: 1.0", "threshold: 2.0"))
+    rows = sweep.sweep([str(never)], 1, tmp_path / "out", quiet=True, sb3=["dqn"], sb3_episodes=2)
+    experiment, dqn = rows
+    assert experiment["budget_episodes"] == 4 and len(experiment["checks"]) == 2   # the experiment keeps its own budget
+    assert dqn["budget_episodes"] == 2 and dqn["check_steps"] == [2 * 60] and dqn["result"] is None
+    assert (tmp_path / "out" / "never_sb3-dqn_of2_seed0.json").is_file()
+    summaries = sweep.table(rows)
+    # not met: its first success, if any, lies beyond the steps it used
+    assert summaries[f"{never} · SB3 DQN defaults"]["steps_median_all_runs_and_worst"] == ("> 120", "> 120")
+    assert "| never · SB3 DQN defaults | online, evaluated every 2 episodes (of 2 episodes) |" in sweep.format_table(summaries)
+    # a cap at or above the experiment's budget is no cap: the uncapped result's file
+    assert sweep.sweep([str(never)], 1, tmp_path / "out", quiet=True, sb3=["dqn"], sb3_episodes=9)[1]["budget_episodes"] == 4
+    assert (tmp_path / "out" / "never_sb3-dqn_seed0.json").is_file()
+    with pytest.raises(SystemExit) as exit_info:
+        sweep.main([str(never), "--sb3", "dqn", "--sb3-episodes", "0", "--results", str(tmp_path / "bad")])
+    assert exit_info.value.code == 2 and not (tmp_path / "bad").exists()
+
+
+def test_the_median_and_worst_run_over_all_runs_count_the_runs_not_met_as_beyond_their_steps():
+    from rlbench.bench.experiment_seeds import median_and_worst
+    met = lambda steps: (steps, False)
+    beyond = lambda steps: (steps, True)
+    assert median_and_worst([met(300), met(100), met(200)]) == ("200", "300")
+    assert median_and_worst([met(300), beyond(100), beyond(200)]) == ("> 200", ">= 300")
+    assert median_and_worst([met(100), met(200), beyond(65_000)]) == ("200", "> 65,000")
+    assert median_and_worst([beyond(50), met(200), met(300)]) == (">= 200", ">= 300")
+    assert median_and_worst([met(100), None]) == ("-", "-")   # an offline run not met gives no bound
+
+
 def test_the_sb3_option_names_settings_and_a_bare_one_means_the_defaults(capsys):
     from rlbench.cli import _parser, main
     from rlbench.bench import sb3_settings

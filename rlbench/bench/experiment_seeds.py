@@ -15,7 +15,9 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
   `sb3_mujoco.sb3_time_to_learn` on the experiment's task, with its criterion, its training
   episodes as the budget and its eval_every as the check period; a setting that does not apply
   to the experiment's actions (`sb3_mujoco.applies`: DQN needs discrete actions, SAC and PPO
-  continuous ones) is left out.
+  continuous ones) is left out. `sb3_episodes` caps SB3's budget (SAC on the Furuta's 600
+  episodes takes about 1.5 CPU hours a seed): a run not met within the cap has its first
+  success, if any, beyond it, which bounds its median and worst seed from below.
 
 A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
 kept in the result's "error". An online result keeps every check's criterion metric ("checks")
@@ -38,6 +40,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from rlbench.bench import sb3_settings, time_to_learn
+from rlbench.cli_types import positive_int
 
 EXPERIMENTS_DIR = Path("experiments")
 
@@ -50,14 +53,26 @@ def all_experiments(directory: Path = EXPERIMENTS_DIR) -> list[str]:
 EXPERIMENT = "experiment"   # the learner of a result: the experiment's own controller, or an SB3 setting
 
 
-def result_path(results_dir: Path, path: str, seed: int, learner: str = EXPERIMENT) -> Path:
+def result_path(results_dir: Path, path: str, seed: int, learner: str = EXPERIMENT,
+                budget_episodes: int | None = None) -> Path:
+    """The JSON file of one result; an SB3 result under a capped budget (`budget_episodes`
+    below the experiment's) is named by it too, so a later call with another cap does not reuse it."""
     tag = "" if learner == EXPERIMENT else f"_sb3-{sb3_settings.slug(learner)}"
-    return results_dir / f"{Path(path).stem}{tag}_seed{seed}.json"
+    cap = "" if budget_episodes is None else f"_of{budget_episodes}"
+    return results_dir / f"{Path(path).stem}{tag}{cap}_seed{seed}.json"
 
 
-def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) -> dict[str, Any]:
+def sb3_budget(config, sb3_episodes: int | None) -> int | None:
+    """SB3's budget in episodes on an experiment when capped at `sb3_episodes`: None (the
+    experiment's own training episodes) unless the cap is below them."""
+    return sb3_episodes if sb3_episodes is not None and sb3_episodes < config.training.episodes else None
+
+
+def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT,
+            sb3_episodes: int | None = None) -> dict[str, Any]:
     """Time to learn of experiment `path` with `seed` (module docstring) by `learner` (the
-    experiment's controller, or an SB3 setting), saved to its JSON file."""
+    experiment's controller, or an SB3 setting, its budget capped at `sb3_episodes`), saved to
+    its JSON file."""
     import torch
     from controllers.base import LearnerDiverged
     from rlbench.run import config as config_lib
@@ -68,6 +83,8 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
     wall, cpu = time.perf_counter(), time.process_time()
     error, checks, check_steps = None, [], []
     online = config.training.episodes > 0
+    cap = sb3_budget(config, sb3_episodes) if learner != EXPERIMENT else None
+    budget = config.training.episodes if cap is None else cap
     mode = f"online, evaluated every {config.training.eval_every} episodes" if online else \
         "offline or fixed (model transitions)"
     try:
@@ -75,8 +92,8 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
             from rlbench.bench import sb3_mujoco
             result = sb3_mujoco.sb3_time_to_learn(learner, seed, None, path, metrics=checks, steps=check_steps,
                                                   check_every=config.training.eval_every,
-                                                  budget_episodes=config.training.episodes,
-                                                  save_to=result_path(results_dir, path, seed, learner).with_suffix(".zip"))
+                                                  budget_episodes=budget,
+                                                  save_to=result_path(results_dir, path, seed, learner, cap).with_suffix(".zip"))
         elif online:
             result = time_to_learn.experiment_time_to_learn(path, seed, eval_every=config.training.eval_every,
                                                             metrics=checks, steps_at=check_steps)
@@ -88,10 +105,10 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT) 
         result, error = None, f"{type(err).__name__}: {err}"
     row = {"path": path, "learner": learner, "seed": seed, "mode": mode, "result": None if result is None else list(result),
            "criterion": f"{config.success.metric} >= {config.success.threshold}",
-           "budget_episodes": config.training.episodes, "total_wall_s": time.perf_counter() - wall,
+           "budget_episodes": budget, "total_wall_s": time.perf_counter() - wall,
            "cpu_s": time.process_time() - cpu, **({"error": error} if error else {}),
            **({"checks": checks, "check_steps": check_steps} if online else {})}
-    target = result_path(results_dir, path, seed, learner)
+    target = result_path(results_dir, path, seed, learner, cap)
     temporary = target.with_suffix(".tmp")
     temporary.write_text(json.dumps(row, indent=1))
     temporary.replace(target)
@@ -111,10 +128,10 @@ def learners(path: str, sb3: Sequence[str] = ()) -> list[str]:
 
 
 def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, quiet: bool = False,
-          sb3: Sequence[str] = ()) -> list[dict[str, Any]]:
+          sb3: Sequence[str] = (), sb3_episodes: int | None = None) -> list[dict[str, Any]]:
     """Every (path, learner, seed < seeds) result (`learners`), computing the missing ones in
     `jobs` processes, in the order of `paths` (put the quick experiments first: the slow ones
-    then finish last)."""
+    then finish last); SB3's budgets capped at `sb3_episodes` (None: the experiments' own)."""
     from tqdm import tqdm
 
     from rlbench.run import config as config_lib
@@ -122,13 +139,15 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
     unknown = sorted(set(sb3) - set(sb3_settings.SLUGS))
     if unknown:
         raise config_lib.ConfigError(f"sb3: unknown setting(s) {unknown}; allowed: {sorted(sb3_settings.SLUGS)}")
-    for path in paths:  # an invalid YAML stops the sweep here, naming its key, before any run
-        config_lib.load(path)
+    if sb3_episodes is not None and sb3_episodes < 1:
+        raise config_lib.ConfigError(f"sb3_episodes: {sb3_episodes}; allowed: an integer >= 1")
+    configs = {path: config_lib.load(path) for path in paths}  # an invalid YAML stops the sweep here, before any run
     results_dir.mkdir(parents=True, exist_ok=True)
     runs = [(path, learner, seed) for path in paths for learner in learners(path, sb3) for seed in range(seeds)]
     rows, todo = {}, []
     for run in runs:
-        saved = result_path(results_dir, run[0], run[2], run[1])
+        cap = None if run[1] == EXPERIMENT else sb3_budget(configs[run[0]], sb3_episodes)
+        saved = result_path(results_dir, run[0], run[2], run[1], cap)
         if saved.is_file():
             rows[run] = json.loads(saved.read_text())
         else:
@@ -136,7 +155,7 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
     if todo:
         with ProcessPoolExecutor(max_workers=jobs) as pool, \
                 tqdm(total=len(todo), desc="time to learn", unit="run", disable=quiet) as bar:
-            futures = {pool.submit(run_one, path, seed, results_dir, learner): (path, learner, seed)
+            futures = {pool.submit(run_one, path, seed, results_dir, learner, sb3_episodes): (path, learner, seed)
                        for path, learner, seed in todo}
             for future in as_completed(futures):
                 run = futures[future]
@@ -146,9 +165,37 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
     return [rows[run] for run in runs]
 
 
+def lower_bound(row: dict[str, Any]) -> tuple[float, bool] | None:
+    """(env steps, censored) of one result: the steps at which it met the criterion (censored
+    False), or for an online run not met the steps it used, beyond which its first success
+    would lie (True); None for an offline run not met."""
+    if row["result"] is not None:
+        return float(row["result"][0]), False
+    used = row.get("check_steps")
+    return (float(used[-1]), True) if used else None
+
+
+def median_and_worst(bounds: Sequence[tuple[float, bool] | None]) -> tuple[str, str]:
+    """Cells of the median and the worst run's env steps over all runs, met or not
+    (`lower_bound`s): "N" where it is known, "> N" or ">= N" where runs not met bound it from
+    below, "-" where a run gives no bound. The median of an even count is the upper middle run."""
+    if not bounds or any(b is None for b in bounds):
+        return "-", "-"
+    ordered = sorted(bounds)
+    censored_below = lambda value: any(c and v < value for v, c in ordered)
+
+    def cell(value: float, censored: bool) -> str:
+        if censored:
+            return f"> {value:,.0f}"
+        return f"{'>= ' if censored_below(value) else ''}{value:,.0f}"
+
+    return cell(*ordered[len(ordered) // 2]), cell(*ordered[-1])
+
+
 def table(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """{experiment path, or "path · SB3 setting": summary (`time_to_learn.summary`) plus its
-    mode and criterion}."""
+    mode, criterion, budget and the median and worst run's env steps over all runs
+    (`median_and_worst`)}."""
     grouped: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
         learner = row.get("learner", EXPERIMENT)  # results saved before SB3 joined the sweep have none
@@ -158,6 +205,7 @@ def table(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         summary = time_to_learn.summary([None if r["result"] is None else tuple(r["result"]) for r in runs])
         out[key] = {**summary, "mode": runs[0]["mode"], "criterion": runs[0]["criterion"],
                     "budget_episodes": runs[0]["budget_episodes"],
+                    "steps_median_all_runs_and_worst": median_and_worst([lower_bound(r) for r in runs]),
                     "cpu_s_total": sum(r["cpu_s"] for r in runs)}
     return out
 
@@ -168,14 +216,15 @@ def _seconds(value: float) -> str:
 
 
 def format_table(summaries: dict[str, dict[str, Any]]) -> str:
-    lines = ["| experiment | mode | criterion | met / runs | env steps, median [IQR] | wall s, median [IQR] |",
-             "|---|---|---|---:|---:|---:|"]
+    lines = ["| experiment | mode | criterion | met / runs | env steps, median [IQR] | wall s, median [IQR] "
+             "| env steps of all runs: median, worst |",
+             "|---|---|---|---:|---:|---:|---:|"]
     for key, row in summaries.items():
         path, _, learner = key.partition(" · ")
         steps, wall = time_to_learn.summary_cells(row, _seconds)
         budget = f" (of {row['budget_episodes']} episodes)" if row["budget_episodes"] else ""
         lines.append(f"| {Path(path).stem}{' · ' + learner if learner else ''} | {row['mode']}{budget} | {row['criterion']} | "
-                     f"{row['met']} / {row['runs']} | {steps} | {wall} |")
+                     f"{row['met']} / {row['runs']} | {steps} | {wall} | {', '.join(row['steps_median_all_runs_and_worst'])} |")
     return "\n".join(lines)
 
 
@@ -188,9 +237,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--results", type=Path, default=Path("runs/time_to_learn"),
                         help="each run's result file; a rerun reuses them (default: runs/time_to_learn)")
     sb3_settings.add_option(parser, "also Stable-Baselines3 next to each online experiment")
+    parser.add_argument("--sb3-episodes", type=positive_int, metavar="N",
+                        help="cap SB3's budget at N episodes where the experiment trains more (default: the "
+                             "experiment's own); a run not met within it counts as beyond the env steps it used")
     args = parser.parse_args(argv)
     paths = all_experiments() if args.experiments == ["all"] else args.experiments
-    print(format_table(table(sweep(paths, args.seeds, args.results, args.jobs, sb3=sb3_settings.chosen(args.sb3)))))
+    rows = sweep(paths, args.seeds, args.results, args.jobs, sb3=sb3_settings.chosen(args.sb3), sb3_episodes=args.sb3_episodes)
+    print(format_table(table(rows)))
     return 0
 
 
