@@ -45,15 +45,16 @@ def _parser() -> argparse.ArgumentParser:
 
     evaluate = sub.add_parser("evaluate", help="evaluate a run's delivered (or best, or latest) controller")
     evaluate.add_argument("run_dir", type=Path)
-    evaluate.add_argument("--episodes", type=positive_int, default=10)
+    evaluate.add_argument("--episodes", type=positive_int, default=10, help="greedy episodes to judge (default 10)")
     evaluate.add_argument("--checkpoint", choices=("best", "latest"),
                           help="default: the one the run delivers (its training.final_policy)")
-    evaluate.add_argument("--seed", type=int, default=12345, help="seed of the evaluation episodes")
+    evaluate.add_argument("--seed", type=int, default=12345,
+                          help="seed of the evaluation episodes: their start states and the task's noise (default 12345)")
 
     render = sub.add_parser("render", help="render a run's controller to an mp4 (off-screen)")
     render.add_argument("run_dir", type=Path)
     render.add_argument("--out", type=Path, help="output file (default: RUN_DIR/video.mp4)")
-    render.add_argument("--episodes", type=positive_int, default=1)
+    render.add_argument("--episodes", type=positive_int, default=1, help="episodes to film (default 1)")
     render.add_argument("--checkpoint", choices=("best", "latest"),
                         help="default: the one the run delivers (its training.final_policy)")
     render.add_argument("--camera", help="camera name (default: the config's)")
