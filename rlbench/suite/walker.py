@@ -271,15 +271,21 @@ class Physics(InlineCheckedPhysics):
     def total_mass(self) -> float:
         return float(self.model.body_subtreemass[self.model.name2id("torso", "body")])
 
+    @functools.cached_property
+    def _foot_geoms(self) -> np.ndarray:
+        """Ids of the toe and heel spheres (named as their touch sensors, `FOOT_SENSORS` order)."""
+        return np.array([self.model.name2id(s, "geom") for s in FOOT_SENSORS])
+
     def set_pose(self, angles: dict[str, float]) -> None:
         """Joint angles (rad) at rest, root_x 0, lowered so the lowest toe/heel sphere touches the floor."""
-        self.data.qpos[:] = 0.0
-        self.data.qvel[:] = 0.0
+        data, qpos = self.data.ptr, self.data.ptr.qpos
+        qpos[:] = 0.0
+        data.qvel[:] = 0.0
         for joint, angle in angles.items():
-            self.named.data.qpos[joint] = angle
-        mj.mj_kinematics(self.model.ptr, self.data.ptr)
-        lowest = min(self.named.data.geom_xpos[s][2] - self.named.model.geom_size[s][0] for s in FOOT_SENSORS)
-        self.named.data.qpos["root_z"] = -lowest
+            qpos[self._addresses[joint][0]] = angle
+        mj.mj_kinematics(self.model.ptr, data)
+        feet = self._foot_geoms
+        qpos[self._addresses["root_z"][0]] = -np.min(data.geom_xpos[feet, 2] - self.model.ptr.geom_size[feet, 0])
         self.forward()
 
 
