@@ -223,7 +223,11 @@ def test_ctrl_c_stops_a_sweep_on_ray_and_its_runs_resume(long_sweep):
 
 
 def test_the_workers_of_a_killed_sweep_stop(long_sweep):
-    process, _, workers = long_sweep(training=2)
+    """The sweep process killed outright: each worker stops its run at an episode boundary and
+    exits, instead of taking the next queued job or waiting on the pool's queue for ever."""
+    process, out, workers = long_sweep(training=2)
     os.kill(process.pid, signal.SIGKILL)
     process.wait()
     assert _gone(workers, within=10), "no orphaned worker"
+    statuses = sorted(json.loads(p.read_text())["status"] for p in out.glob("runs/base/seed*/summary.json"))
+    assert statuses == ["interrupted", "interrupted"], "the two running jobs stopped in order, no other started"

@@ -12,10 +12,12 @@ swallowed the way a KeyboardInterrupt raised inside a weakref callback or a `__d
 `handled()` installs the handlers for one command (main thread only) and restores the previous
 ones after it. A sweep's pool workers ignore SIGINT (the terminal sends Ctrl-C to the whole
 process group) and stop on the SIGTERM the sweep forwards to them (`worker_handles`); they also
-get SIGTERM when the sweep process dies, so none is left behind.
+get SIGTERM when the sweep process dies, and then exit once their job is left in order (`worker_job`),
+so none is left behind waiting on the pool's queue.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -23,6 +25,7 @@ from contextlib import contextmanager
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _flag = {"requested": False}
+_worker = {"sweep_pid": None, "in_job": False}   # a sweep's pool worker: its sweep process, whether a job runs
 
 
 class Stopped(BaseException):
@@ -69,14 +72,45 @@ def handled():
 def worker_handles() -> None:
     """In a sweep's pool worker, for its whole life: SIGTERM requests a stop, SIGINT is ignored
     (the sweep forwards its own stop), and the death of the sweep process sends SIGTERM (Linux)."""
+    import multiprocessing
+
+    parent = multiprocessing.parent_process()
+    _worker["sweep_pid"] = None if parent is None else parent.pid
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _handle)
+    signal.signal(signal.SIGTERM, _handle_in_worker)
     if sys.platform.startswith("linux"):
         import ctypes
-        import multiprocessing
-        import os
 
         ctypes.CDLL(None).prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
-        parent = multiprocessing.parent_process()
-        if parent is not None and os.getppid() != parent.pid:   # the sweep died while this worker started
-            raise SystemExit("the sweep process is gone")
+    if _sweep_gone():   # the sweep died while this worker started
+        raise SystemExit("the sweep process is gone")
+
+
+def _sweep_gone() -> bool:
+    """Whether this is a sweep's pool worker whose sweep process has died (it was reparented)."""
+    return _worker["sweep_pid"] is not None and os.getppid() != _worker["sweep_pid"]
+
+
+def _exit_if_sweep_gone() -> None:
+    if _sweep_gone():
+        os._exit(128 + signal.SIGTERM)   # no job under way: nothing to keep, and nobody reads a result
+
+
+def _handle_in_worker(number: int, frame) -> None:
+    if not _worker["in_job"]:
+        _exit_if_sweep_gone()   # between jobs, waiting on the pool's queue, which no one will fill
+    _handle(number, frame)
+
+
+@contextmanager
+def worker_job():
+    """Around one job in a sweep's pool worker: once the sweep process has died, the worker
+    exits before the job starts and as soon as it has ended (its run stopped at an episode
+    boundary), instead of going back to a queue no one fills."""
+    _exit_if_sweep_gone()
+    _worker["in_job"] = True
+    try:
+        yield
+    finally:
+        _worker["in_job"] = False
+        _exit_if_sweep_gone()

@@ -117,6 +117,12 @@ def _worker_start() -> None:
     stopping.worker_handles()
 
 
+def _run_in_worker(job: Job) -> dict[str, Any]:
+    """`run_job` in a pool worker, which exits after it when the sweep process has died."""
+    with stopping.worker_job():
+        return run_job(job)
+
+
 def run_local(jobs: Iterable[Job], workers: int, report: Report) -> None:
     """Run `jobs` on a pool of `workers` processes (in this process when `workers` is 1).
 
@@ -133,7 +139,7 @@ def run_local(jobs: Iterable[Job], workers: int, report: Report) -> None:
     import multiprocessing
 
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start)
-    futures = {pool.submit(run_job, job): job for job in jobs}
+    futures = {pool.submit(_run_in_worker, job): job for job in jobs}
     pending, forwarded = set(futures), False
     try:
         while pending:
