@@ -99,6 +99,9 @@ def test_experiments_sweep_runs_each_seed_once_and_resumes_from_its_files(tmp_pa
     # its checks up to the first that met the criterion, the last one at the result's env steps
     assert online["checks"][-1] >= 1.0 > max(online["checks"][:-1], default=0.0)
     assert online["check_steps"][-1] == online["result"][0] and "checks" not in offline
+    # the training wall at each check grows, and the last one is the result's (the checks not counted)
+    walls = online["check_walls"]
+    assert len(walls) == len(online["checks"]) and walls == sorted(walls) and walls[-1] == online["result"][1]
     assert offline["mode"].startswith("offline") and offline["result"][0] == 0  # a planner: no env steps
     # the online result is the one-env time to learn at the experiment's evaluation period
     assert tuple(online["result"])[0] == time_to_learn.experiment_time_to_learn(paths[0], 0, eval_every=50)[0]
@@ -245,10 +248,13 @@ def test_a_capped_sb3_budget_is_its_own_result_and_bounds_the_runs_not_met(tmp_p
     experiment, dqn = rows
     assert experiment["budget_episodes"] == 4 and len(experiment["checks"]) == 2   # the experiment keeps its own budget
     assert dqn["budget_episodes"] == 2 and dqn["check_steps"] == [2 * 60] and dqn["result"] is None
+    assert len(dqn["check_walls"]) == 1 and 0 < dqn["check_walls"][0] < dqn["total_wall_s"]
     assert (tmp_path / "out" / "never_sb3-dqn_of2_seed0.json").is_file()
     summaries = sweep.table(rows)
     # not met: its first success, if any, lies beyond the steps it used
     assert summaries[f"{never} · SB3 DQN defaults"]["steps_median_all_runs_and_worst"] == ("> 120", "> 120")
+    spent = sweep._seconds(dqn["check_walls"][0])   # and beyond the training wall it spent
+    assert summaries[f"{never} · SB3 DQN defaults"]["wall_median_all_runs_and_worst"] == (f"> {spent}", f"> {spent}")
     assert "| never · SB3 DQN defaults | online, evaluated every 2 episodes (of 2 episodes) |" in sweep.format_table(summaries)
     # a cap at or above the experiment's budget is no cap: the uncapped result's file
     assert sweep.sweep([str(never)], 1, tmp_path / "out", quiet=True, sb3=["dqn"], sb3_episodes=9)[1]["budget_episodes"] == 4

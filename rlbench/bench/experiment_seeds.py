@@ -20,8 +20,8 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
   success, if any, beyond it, which bounds its median and worst seed from below.
 
 A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
-kept in the result's "error". An online result keeps every check's criterion metric ("checks")
-and env steps ("check_steps"); for SB3 the model that met the criterion is saved beside it
+kept in the result's "error". An online result keeps every check's criterion metric ("checks"),
+env steps ("check_steps") and training wall s ("check_walls"); for SB3 the model that met the criterion is saved beside it
 (same name, .zip; `python -m rlbench.bench.sb3_mujoco` judges and films it). Each
 (experiment, learner, seed) result is one JSON file in `results_dir`, written as soon as it
 finishes; a later call with the same directory reuses those files, so an interrupted sweep
@@ -81,7 +81,7 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT,
     torch.set_num_threads(1)
     config = config_lib.load(path)
     wall, cpu = time.perf_counter(), time.process_time()
-    error, checks, check_steps = None, [], []
+    error, checks, check_steps, check_walls = None, [], [], []
     online = config.training.episodes > 0
     cap = sb3_budget(config, sb3_episodes) if learner != EXPERIMENT else None
     budget = config.training.episodes if cap is None else cap
@@ -91,12 +91,14 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT,
         if learner != EXPERIMENT:
             from rlbench.bench import sb3_mujoco
             result = sb3_mujoco.sb3_time_to_learn(learner, seed, None, path, metrics=checks, steps=check_steps,
+                                                  walls=check_walls,
                                                   check_every=config.training.eval_every,
                                                   budget_episodes=budget,
                                                   save_to=result_path(results_dir, path, seed, learner, cap).with_suffix(".zip"))
         elif online:
             result = time_to_learn.experiment_time_to_learn(path, seed, eval_every=config.training.eval_every,
-                                                            metrics=checks, steps_at=check_steps)
+                                                            metrics=checks, steps_at=check_steps,
+                                                            walls_at=check_walls)
         else:
             runs = results_dir / "runs" / f"{Path(path).stem}_seed{seed}"
             shutil.rmtree(runs, ignore_errors=True)  # what an interrupted call left: its result was never saved
@@ -107,7 +109,7 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT,
            "criterion": f"{config.success.metric} >= {config.success.threshold}",
            "budget_episodes": budget, "total_wall_s": time.perf_counter() - wall,
            "cpu_s": time.process_time() - cpu, **({"error": error} if error else {}),
-           **({"checks": checks, "check_steps": check_steps} if online else {})}
+           **({"checks": checks, "check_steps": check_steps, "check_walls": check_walls} if online else {})}
     target = result_path(results_dir, path, seed, learner, cap)
     temporary = target.with_suffix(".tmp")
     temporary.write_text(json.dumps(row, indent=1))
@@ -165,19 +167,28 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
     return [rows[run] for run in runs]
 
 
-def lower_bound(row: dict[str, Any]) -> tuple[float, bool] | None:
-    """(env steps, censored) of one result: the steps at which it met the criterion (censored
-    False), or for an online run not met the steps it used, beyond which its first success
-    would lie (True); None for an offline run not met."""
+MEASURES = {"steps": (0, "check_steps"), "wall": (1, "check_walls")}   # result index, the checks' record
+
+
+def lower_bound(row: dict[str, Any], measure: str = "steps") -> tuple[float, bool] | None:
+    """(value, censored) of one result's env steps or training wall s (`measure`): the value at
+    which it met the criterion (censored False), or for an online run not met what it spent,
+    beyond which its first success would lie (True); None for an offline run not met (or a
+    result saved before its checks' walls were kept)."""
+    index, record = MEASURES[measure]
     if row["result"] is not None:
-        return float(row["result"][0]), False
-    used = row.get("check_steps")
-    return (float(used[-1]), True) if used else None
+        return float(row["result"][index]), False
+    spent = row.get(record)
+    return (float(spent[-1]), True) if spent else None
 
 
-def median_and_worst(bounds: Sequence[tuple[float, bool] | None]) -> tuple[str, str]:
-    """Cells of the median and the worst run's env steps over all runs, met or not
-    (`lower_bound`s): "N" where it is known, "> N" or ">= N" where runs not met bound it from
+def _steps(value: float) -> str:
+    return f"{value:,.0f}"
+
+
+def median_and_worst(bounds: Sequence[tuple[float, bool] | None], cell_of=_steps) -> tuple[str, str]:
+    """Cells of the median and the worst run's value over all runs, met or not (`lower_bound`s,
+    each written by `cell_of`): "N" where it is known, "> N" or ">= N" where runs not met bound it from
     below, "-" where a run gives no bound. The median of an even count is the upper middle run."""
     if not bounds or any(b is None for b in bounds):
         return "-", "-"
@@ -186,16 +197,16 @@ def median_and_worst(bounds: Sequence[tuple[float, bool] | None]) -> tuple[str, 
 
     def cell(value: float, censored: bool) -> str:
         if censored:
-            return f"> {value:,.0f}"
-        return f"{'>= ' if censored_below(value) else ''}{value:,.0f}"
+            return f"> {cell_of(value)}"
+        return f"{'>= ' if censored_below(value) else ''}{cell_of(value)}"
 
     return cell(*ordered[len(ordered) // 2]), cell(*ordered[-1])
 
 
 def table(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """{experiment path, or "path · SB3 setting": summary (`time_to_learn.summary`) plus its
-    mode, criterion, budget and the median and worst run's env steps over all runs
-    (`median_and_worst`)}."""
+    mode, criterion, budget and the median and worst run's env steps and training wall s over
+    all runs (`median_and_worst`)}."""
     grouped: dict[str, list[dict[str, Any]]] = {}
     for row in rows:
         learner = row.get("learner", EXPERIMENT)  # results saved before SB3 joined the sweep have none
@@ -206,6 +217,8 @@ def table(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         out[key] = {**summary, "mode": runs[0]["mode"], "criterion": runs[0]["criterion"],
                     "budget_episodes": runs[0]["budget_episodes"],
                     "steps_median_all_runs_and_worst": median_and_worst([lower_bound(r) for r in runs]),
+                    "wall_median_all_runs_and_worst": median_and_worst([lower_bound(r, "wall") for r in runs],
+                                                                       _seconds),
                     "cpu_s_total": sum(r["cpu_s"] for r in runs)}
     return out
 
@@ -217,14 +230,15 @@ def _seconds(value: float) -> str:
 
 def format_table(summaries: dict[str, dict[str, Any]]) -> str:
     lines = ["| experiment | mode | criterion | met / runs | env steps, median [IQR] | wall s, median [IQR] "
-             "| env steps of all runs: median, worst |",
-             "|---|---|---|---:|---:|---:|---:|"]
+             "| env steps of all runs: median, worst | wall s of all runs: median, worst |",
+             "|---|---|---|---:|---:|---:|---:|---:|"]
     for key, row in summaries.items():
         path, _, learner = key.partition(" · ")
         steps, wall = time_to_learn.summary_cells(row, _seconds)
         budget = f" (of {row['budget_episodes']} episodes)" if row["budget_episodes"] else ""
         lines.append(f"| {Path(path).stem}{' · ' + learner if learner else ''} | {row['mode']}{budget} | {row['criterion']} | "
-                     f"{row['met']} / {row['runs']} | {steps} | {wall} | {', '.join(row['steps_median_all_runs_and_worst'])} |")
+                     f"{row['met']} / {row['runs']} | {steps} | {wall} | {', '.join(row['steps_median_all_runs_and_worst'])} | "
+                     f"{', '.join(row['wall_median_all_runs_and_worst'])} |")
     return "\n".join(lines)
 
 

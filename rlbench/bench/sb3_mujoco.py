@@ -110,7 +110,7 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
                       overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
                       extra: dict[str, Any] | None = None, check_every: int = 1,
                       budget_episodes: int | None = None, steps: list[int] | None = None,
-                      save_to: str | Path | None = None) -> tuple[int, float] | None:
+                      walls: list[float] | None = None, save_to: str | Path | None = None) -> tuple[int, float] | None:
     """(env steps, training wall s) until SB3 with `SETTINGS[setting]` (seeded `seed`: torch, the
     training env's reset) meets experiment `path`'s success criterion, or None within the budget.
 
@@ -120,7 +120,7 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
     is a fraction of it). `overrides`: config overrides (e.g. "success.threshold=-1e9").
     `metrics`: each check's criterion metric is appended to it (how close a censored run came);
     `steps`: each check's env steps so far (an episode budget's steps depend on how long the
-    episodes last).
+    episodes last); `walls`: each check's training wall s so far (the checks not counted).
     `extra`: SB3 arguments over the setting's (e.g. a late `learning_starts` for a quick test).
     `check_every`: judge after every k-th finished episode (an experiment's own eval_every, where
     judging every episode would cost more than the training).
@@ -155,6 +155,7 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
         def __init__(self):
             super().__init__()
             self.reached, self.checks, self.check_s, self.episodes = None, 0, 0.0, 0
+            self.started = time.perf_counter()
 
         def _on_step(self) -> bool:
             if self.num_timesteps > budget_steps:  # PPO collects whole rollouts past the budget
@@ -166,6 +167,8 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
             if self.episodes % check_every and not last:
                 return True
             start = time.perf_counter()
+            if walls is not None:
+                walls.append(start - self.started - self.check_s)
             figures, _ = evaluate(config, GreedyActor(self.model, actions), config.evaluation.episodes,
                                   seed_for(seed, EVAL_ENV, self.checks), hold_steps, discount)
             self.checks += 1
@@ -183,9 +186,8 @@ def sb3_time_to_learn(setting: str, seed: int, budget_steps: int | None = BUDGET
     model = getattr(stable_baselines3, algorithm)("MlpPolicy", env, seed=seed, device="cpu",
                                                   **{**kwargs, **(extra or {})})
     check = Check()
-    start = time.perf_counter()
     model.learn(total_timesteps=budget_steps, callback=check)
-    wall = time.perf_counter() - start - check.check_s
+    wall = time.perf_counter() - check.started - check.check_s
     env.close()
     return None if check.reached is None else (check.reached, wall)
 

@@ -215,7 +215,8 @@ def summary(results: list[tuple[int, float] | None]) -> dict[str, Any]:
 
 def experiment_time_to_learn(path: str, seed: int, copies: int | None = None, eval_every: int = 1,
                              overrides: tuple[str, ...] = (), metrics: list[float] | None = None,
-                             steps_at: list[int] | None = None) -> tuple[int, float] | None:
+                             steps_at: list[int] | None = None,
+                             walls_at: list[float] | None = None) -> tuple[int, float] | None:
     """(env steps over all copies, training wall s) until experiment `path` with `seed` meets
     its success criterion at an evaluation, or None within its training episodes.
 
@@ -226,8 +227,8 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None, ev
     environment, controller and evaluation seeds are the runner's, so copies None reproduces
     `runner_experiment`'s steps. Wall s count the controller's `prepare`, acting, stepping and
     learning, not the evaluations. `overrides`: config overrides after the seed. `metrics`,
-    `steps_at`: each evaluation's criterion metric and env steps so far are appended to them
-    (how close a censored run came, and what it spent)."""
+    `steps_at`, `walls_at`: each evaluation's criterion metric, env steps and training wall s so
+    far are appended to them (how close a censored run came, and what it spent)."""
     from rlbench.run import config as config_lib
     from rlbench.run.assembly import CONTROLLER, EVAL_ENV, TRAIN_ENV, assemble, build_controller, hold_steps_of, seed_for
     from rlbench.run.evaluation import evaluate
@@ -269,6 +270,8 @@ def experiment_time_to_learn(path: str, seed: int, copies: int | None = None, ev
             metrics.append(figures[criterion.metric])
         if steps_at is not None:
             steps_at.append(steps)
+        if walls_at is not None:
+            walls_at.append(wall)
         if figures[criterion.metric] >= criterion.threshold:
             return steps, wall
     return None
