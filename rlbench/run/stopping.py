@@ -11,9 +11,10 @@ swallowed the way a KeyboardInterrupt raised inside a weakref callback or a `__d
 
 `handled()` installs the handlers for one command (main thread only) and restores the previous
 ones after it. A sweep's pool workers ignore SIGINT (the terminal sends Ctrl-C to the whole
-process group) and stop on the SIGTERM the sweep forwards to them (`worker_handles`); they also
-get SIGTERM when the sweep process dies, and then exit once their job is left in order (`worker_job`),
-so none is left behind waiting on the pool's queue.
+process group) and stop on the SIGTERM the sweep forwards to them (`worker_handles`; a repeated
+one changes nothing, the sweep's second signal kills them); they also get SIGTERM when the sweep
+process dies, and then exit once their job is left in order (`worker_job`), so none is left
+behind waiting on the pool's queue.
 """
 from __future__ import annotations
 
@@ -47,9 +48,13 @@ def check() -> None:
 def _handle(number: int, frame) -> None:
     if _flag["requested"]:
         raise KeyboardInterrupt
+    _request(number, "again to stop at once")
+
+
+def _request(number: int, then: str) -> None:
     _flag["requested"] = True
     print(f"\n{signal.Signals(number).name}: stopping at the next episode boundary (the last checkpoint is kept; "
-          "again to stop at once)", file=sys.stderr, flush=True)
+          f"{then})", file=sys.stderr, flush=True)
 
 
 @contextmanager
@@ -71,7 +76,9 @@ def handled():
 
 def worker_handles() -> None:
     """In a sweep's pool worker, for its whole life: SIGTERM requests a stop, SIGINT is ignored
-    (the sweep forwards its own stop), and the death of the sweep process sends SIGTERM (Linux)."""
+    (the sweep forwards its own stop), and the death of the sweep process sends SIGTERM (Linux).
+    A repeated SIGTERM never abandons the run: the parent-death signal comes once for every
+    thread of the sweep process as it dies, and the sweep stops its workers at once with SIGKILL."""
     import multiprocessing
 
     parent = multiprocessing.parent_process()
@@ -99,7 +106,8 @@ def _exit_if_sweep_gone() -> None:
 def _handle_in_worker(number: int, frame) -> None:
     if not _worker["in_job"]:
         _exit_if_sweep_gone()   # between jobs, waiting on the pool's queue, which no one will fill
-    _handle(number, frame)
+    if not _flag["requested"]:
+        _request(number, "the sweep's second signal kills the workers")
 
 
 @contextmanager
