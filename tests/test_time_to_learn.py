@@ -244,7 +244,7 @@ def test_a_capped_sb3_budget_is_its_own_result_and_bounds_the_runs_not_met(tmp_p
     short.write_text(Path(SPRING_ARM).read_text().replace("episodes: 200", "episodes: 4").replace("eval_every: 20", "eval_every: 2"))
     never = tmp_path / "never.yaml"   # a criterion no policy meets: every run is censored
     never.write_text(short.read_text().replace("threshold: 1.0", "threshold: 2.0"))
-    rows = sweep.sweep([str(never)], 1, tmp_path / "out", quiet=True, sb3=["dqn"], sb3_episodes=2)
+    rows = sweep.sweep([str(never)], 1, tmp_path / "out", quiet=True, sb3=["dqn"], sb3_steps=100)  # 2 episodes of 60 steps
     experiment, dqn = rows
     assert experiment["budget_episodes"] == 4 and len(experiment["checks"]) == 2   # the experiment keeps its own budget
     assert dqn["budget_episodes"] == 2 and dqn["check_steps"] == [2 * 60] and dqn["result"] is None
@@ -257,10 +257,10 @@ def test_a_capped_sb3_budget_is_its_own_result_and_bounds_the_runs_not_met(tmp_p
     assert summaries[f"{never} · SB3 DQN defaults"]["wall_median_all_runs_and_worst"] == (f"> {spent}", f"> {spent}")
     assert "| never · SB3 DQN defaults | online, evaluated every 2 episodes (of 2 episodes) |" in sweep.format_table(summaries)
     # a cap at or above the experiment's budget is no cap: the uncapped result's file
-    assert sweep.sweep([str(never)], 1, tmp_path / "out", quiet=True, sb3=["dqn"], sb3_episodes=9)[1]["budget_episodes"] == 4
+    assert sweep.sweep([str(never)], 1, tmp_path / "out", quiet=True, sb3=["dqn"], sb3_steps=240)[1]["budget_episodes"] == 4
     assert (tmp_path / "out" / "never_sb3-dqn_seed0.json").is_file()
     with pytest.raises(SystemExit) as exit_info:
-        sweep.main([str(never), "--sb3", "dqn", "--sb3-episodes", "0", "--results", str(tmp_path / "bad")])
+        sweep.main([str(never), "--sb3", "dqn", "--sb3-steps", "0", "--results", str(tmp_path / "bad")])
     assert exit_info.value.code == 2 and not (tmp_path / "bad").exists()
 
 

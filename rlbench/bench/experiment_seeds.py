@@ -15,9 +15,10 @@ criterion, in parallel processes and resumable, for `rlbench bench --experiments
   `sb3_mujoco.sb3_time_to_learn` on the experiment's task, with its criterion, its training
   episodes as the budget and its eval_every as the check period; a setting that does not apply
   to the experiment's actions (`sb3_mujoco.applies`: DQN needs discrete actions, SAC and PPO
-  continuous ones) is left out. `sb3_episodes` caps SB3's budget (SAC on the Furuta's 600
-  episodes takes about 1.5 CPU hours a seed): a run not met within the cap has its first
-  success, if any, beyond it, which bounds its median and worst seed from below.
+  continuous ones) is left out. `sb3_steps` caps SB3's budget at the whole episodes that reach
+  that many env steps, on the experiments that train more (SAC on the Furuta's 600 episodes
+  takes about 1.5 CPU hours a seed): a run not met within the cap has its first success, if
+  any, beyond it, which bounds its median and worst seed from below.
 
 A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met, its message
 kept in the result's "error". An online result keeps every check's criterion metric ("checks"),
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -63,16 +65,21 @@ def result_path(results_dir: Path, path: str, seed: int, learner: str = EXPERIME
     return results_dir / f"{Path(path).stem}{tag}{cap}_seed{seed}.json"
 
 
-def sb3_budget(config, sb3_episodes: int | None) -> int | None:
-    """SB3's budget in episodes on an experiment when capped at `sb3_episodes`: None (the
-    experiment's own training episodes) unless the cap is below them."""
-    return sb3_episodes if sb3_episodes is not None and sb3_episodes < config.training.episodes else None
+def sb3_budget(config, sb3_steps: int | None) -> int | None:
+    """SB3's budget in episodes on an experiment when capped at `sb3_steps` env steps: the
+    fewest whole episodes of the task's step limit that reach the cap, or None (the
+    experiment's own training episodes) unless that is fewer than the experiment's."""
+    if sb3_steps is None:
+        return None
+    from rlbench.run.assembly import make_env
+    episodes = math.ceil(sb3_steps / make_env(config, config.seed)._step_limit)
+    return episodes if episodes < config.training.episodes else None
 
 
 def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT,
-            sb3_episodes: int | None = None) -> dict[str, Any]:
+            sb3_steps: int | None = None) -> dict[str, Any]:
     """Time to learn of experiment `path` with `seed` (module docstring) by `learner` (the
-    experiment's controller, or an SB3 setting, its budget capped at `sb3_episodes`), saved to
+    experiment's controller, or an SB3 setting, its budget capped at `sb3_steps` env steps), saved to
     its JSON file."""
     import torch
     from controllers.base import LearnerDiverged
@@ -84,7 +91,7 @@ def run_one(path: str, seed: int, results_dir: Path, learner: str = EXPERIMENT,
     wall, cpu = time.perf_counter(), time.process_time()
     error, checks, check_steps, check_walls = None, [], [], []
     online = config.training.episodes > 0
-    cap = sb3_budget(config, sb3_episodes) if learner != EXPERIMENT else None
+    cap = sb3_budget(config, sb3_steps) if learner != EXPERIMENT else None
     budget = config.training.episodes if cap is None else cap
     mode = f"online, evaluated every {config.training.eval_every} episodes" if online else \
         "offline or fixed (model transitions)"
@@ -131,10 +138,11 @@ def learners(path: str, sb3: Sequence[str] = ()) -> list[str]:
 
 
 def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, quiet: bool = False,
-          sb3: Sequence[str] = (), sb3_episodes: int | None = None) -> list[dict[str, Any]]:
+          sb3: Sequence[str] = (), sb3_steps: int | None = None) -> list[dict[str, Any]]:
     """Every (path, learner, seed < seeds) result (`learners`), computing the missing ones in
     `jobs` processes, in the order of `paths` (put the quick experiments first: the slow ones
-    then finish last); SB3's budgets capped at `sb3_episodes` (None: the experiments' own)."""
+    then finish last); SB3's budgets capped at `sb3_steps` env steps (`sb3_budget`; None: the
+    experiments' own)."""
     from tqdm import tqdm
 
     from rlbench.run import config as config_lib
@@ -142,14 +150,15 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
     unknown = sorted(set(sb3) - set(sb3_settings.SLUGS))
     if unknown:
         raise config_lib.ConfigError(f"sb3: unknown setting(s) {unknown}; allowed: {sorted(sb3_settings.SLUGS)}")
-    if sb3_episodes is not None and sb3_episodes < 1:
-        raise config_lib.ConfigError(f"sb3_episodes: {sb3_episodes}; allowed: an integer >= 1")
+    if sb3_steps is not None and sb3_steps < 1:
+        raise config_lib.ConfigError(f"sb3_steps: {sb3_steps}; allowed: an integer >= 1")
     configs = {path: config_lib.load(path) for path in paths}  # an invalid YAML stops the sweep here, before any run
     results_dir.mkdir(parents=True, exist_ok=True)
     runs = [(path, learner, seed) for path in paths for learner in learners(path, sb3) for seed in range(seeds)]
+    caps = {path: sb3_budget(configs[path], sb3_steps) for path, learner, _ in runs if learner != EXPERIMENT}
     rows, todo = {}, []
     for run in runs:
-        cap = None if run[1] == EXPERIMENT else sb3_budget(configs[run[0]], sb3_episodes)
+        cap = None if run[1] == EXPERIMENT else caps[run[0]]
         saved = result_path(results_dir, run[0], run[2], run[1], cap)
         if saved.is_file():
             rows[run] = json.loads(saved.read_text())
@@ -158,7 +167,7 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
     if todo:
         with ProcessPoolExecutor(max_workers=jobs) as pool, \
                 tqdm(total=len(todo), desc="time to learn", unit="run", disable=quiet) as bar:
-            futures = {pool.submit(run_one, path, seed, results_dir, learner, sb3_episodes): (path, learner, seed)
+            futures = {pool.submit(run_one, path, seed, results_dir, learner, sb3_steps): (path, learner, seed)
                        for path, learner, seed in todo}
             for future in as_completed(futures):
                 run = futures[future]
@@ -252,12 +261,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--results", type=Path, default=Path("runs/time_to_learn"),
                         help="each run's result file; a rerun reuses them (default: runs/time_to_learn)")
     sb3_settings.add_option(parser, "also Stable-Baselines3 next to each online experiment")
-    parser.add_argument("--sb3-episodes", type=positive_int, metavar="N",
-                        help="cap SB3's budget at N episodes where the experiment trains more (default: the "
-                             "experiment's own); a run not met within it counts as beyond the env steps it used")
+    parser.add_argument("--sb3-steps", type=positive_int, metavar="N",
+                        help="cap SB3's budget at the whole episodes that reach N env steps, where the experiment "
+                             "trains more (default: the experiment's own); a run not met within it counts as beyond "
+                             "the env steps and training wall it used")
     args = parser.parse_args(argv)
     paths = all_experiments() if args.experiments == ["all"] else args.experiments
-    rows = sweep(paths, args.seeds, args.results, args.jobs, sb3=sb3_settings.chosen(args.sb3), sb3_episodes=args.sb3_episodes)
+    rows = sweep(paths, args.seeds, args.results, args.jobs, sb3=sb3_settings.chosen(args.sb3),
+                 sb3_steps=args.sb3_steps)
     print(format_table(table(rows)))
     return 0
 
