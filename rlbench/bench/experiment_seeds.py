@@ -155,7 +155,8 @@ def sweep(paths: Sequence[str], seeds: int, results_dir: Path, jobs: int = 1, qu
     configs = {path: config_lib.load(path) for path in paths}  # an invalid YAML stops the sweep here, before any run
     results_dir.mkdir(parents=True, exist_ok=True)
     runs = [(path, learner, seed) for path in paths for learner in learners(path, sb3) for seed in range(seeds)]
-    caps = {path: sb3_budget(configs[path], sb3_steps) for path, learner, _ in runs if learner != EXPERIMENT}
+    capped = {path for path, learner, _ in runs if learner != EXPERIMENT}   # one env built per experiment
+    caps = {path: sb3_budget(configs[path], sb3_steps) for path in capped}
     rows, todo = {}, []
     for run in runs:
         cap = None if run[1] == EXPERIMENT else caps[run[0]]
