@@ -229,6 +229,24 @@ def test_bench_measures_the_vector_against_its_rollout():
     assert "| dm_control walker/walk (reference) | itself | 10 |" in table
 
 
+def test_the_bench_rolls_out_states_the_episodes_visit():
+    """The state-batched tasks' rollout column steps states of the task's own random-action
+    episodes, as the vector env's copies are, not N copies of the start state."""
+    from rlbench.bench import speed as bench
+    from rlbench.suite.batched_physics import BatchedPhysics
+
+    env = suite.load("walker", "stand", {"random": 0})
+    physics = BatchedPhysics(env.physics.model.ptr, 20)
+    states = bench.visited_states(env, physics, 12, seed=0)
+    env.reset()
+    start = physics.state_of(env.physics.data.ptr)
+    assert states.shape == (12, physics.state_size)
+    at_start = [np.array_equal(row, start) for row in states]   # a fall resets: a few rows may start again
+    assert sum(at_start) < 4
+    assert len({row.tobytes() for row, fresh in zip(states, at_start) if not fresh}) == 12 - sum(at_start)
+    np.testing.assert_array_equal(bench.visited_states(env, physics, 12, seed=0), states)
+
+
 def test_one_row_equals_its_row_in_a_batch_bit_for_bit():
     """The single-env step scores and wraps one row on a fast path (Python floats, a Python
     range check); the batched model takes the numpy path. Both must give the same bits,

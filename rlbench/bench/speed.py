@@ -5,8 +5,8 @@ Every figure is one control step (a task's control period, with its physics sub-
   controls on the task's own compiled model: the floor any Python wrapper stands on;
 - `mujoco.rollout (batch N)`: the task's batched transition model stepping N states at once
   (control steps per second summed over the batch); for a task the vector env batches on full
-  physics states instead (the walker), `mujoco.rollout` alone on N copies of its start state
-  under random controls (`state_rollout_rate`);
+  physics states instead (the walker, the goalkeeper), `mujoco.rollout` alone on N states the
+  task's Environment visits under random actions, with random controls (`state_rollout_rate`);
 - `rlbench env`: `Environment.step` of the rlbench task (dm_control's machinery plus the task);
 - `rlbench vector (N)`: `rlbench.vector.VectorEnv` with N copies, auto-resets included
   (batched through the transition model where the task allows, else each copy in turn);
@@ -125,16 +125,33 @@ def batched_rate(transition_model, batch: int, repeats: int = 20, seed: int = 0)
     return batch * repeats / (time.perf_counter() - start)
 
 
+VISIT_STRIDE = 5   # control steps between the visited states `visited_states` keeps
+
+
+def visited_states(env, physics, count: int, seed: int = 0) -> np.ndarray:
+    """`count` full physics states (`physics.state_of`) the Environment `env` passes through
+    under uniform random actions, resets included: one every `VISIT_STRIDE` control steps, so
+    the batch holds what a vector env's copies step (a walker fallen or falling, its feet in
+    contact), not N copies of the start."""
+    rng = np.random.default_rng(seed)
+    spec = env.action_spec()
+    timestep, states = env.reset(), []
+    while len(states) < count:
+        for _ in range(VISIT_STRIDE):
+            timestep = env.reset() if timestep.last() else env.step(rng.uniform(spec.minimum, spec.maximum))
+        states.append(physics.state_of(env.physics.data.ptr))
+    return np.array(states)
+
+
 def state_rollout_rate(env, batch: int, repeats: int = 20, seed: int = 0) -> float:
     """Control steps per second of bare `mujoco.rollout` (`rlbench.suite.batched_physics`) on
-    `batch` copies of the Environment's start state (its full physics state after a reset),
+    `batch` full physics states the Environment visits under random actions (`visited_states`),
     under uniform random controls in the actuators' ranges held for the control period."""
     from rlbench.suite.batched_physics import BatchedPhysics
 
     model = env.physics.model.ptr
     physics = BatchedPhysics(model, round(env.control_timestep() / model.opt.timestep))
-    env.reset()
-    states = np.tile(physics.state_of(env.physics.data.ptr), (batch, 1))
+    states = visited_states(env, physics, batch, seed)
     controls = random_controls(model, batch, np.random.default_rng(seed))
     physics.step(states, controls)  # warm-up (thread pool, buffers)
     start = time.perf_counter()
