@@ -13,7 +13,9 @@ Two ways to step, chosen per task (`batched="auto"`):
   cores), and observations, rewards, terminations and time limits are numpy arrays over the
   batch. The copies' own Environments then only serve resets: their physics is not advanced
   between resets (read states from the `VectorStep`s). A lockstep stepper does the stepping
-  (`restart(i, observation)` after copy i's reset, `step(actions, steps)` for all copies):
+  (`restart(i, observation)` after copy i's reset, `step(actions, steps)` for all copies;
+  where every episode starts in the same state, its `next_start(i)` restarts an auto-reset copy
+  from that state without resetting the copy's Environment):
   - a task's own, from its hook `lockstep(environments)`: the walker (full physics states,
     stance legs and foot positions carried per copy, `rlbench.suite.walker.WalkerLockstep`)
     and the goalkeeper (full physics states, its events found on the rollout's sub-step
@@ -166,11 +168,15 @@ class VectorEnv:
         return self.problem.action_spec
 
     # --- the loop -----------------------------------------------------------------------------
-    def _reset_copy(self, i: int):
+    def _reset_copy(self, i: int, auto: bool = False):
+        """Copy i's new episode (its first observation); `auto`: an auto-reset inside `step`."""
         self._steps[i] = 0
-        observation = flatten(self.envs[i].reset().observation)
-        if self._stepper is not None:
-            self._stepper.restart(i, observation)
+        next_start = getattr(self._stepper, "next_start", None) if auto else None
+        observation = next_start(i) if next_start is not None else None
+        if observation is None:
+            observation = flatten(self.envs[i].reset().observation)
+            if self._stepper is not None:
+                self._stepper.restart(i, observation)
         return observation
 
     def reset(self) -> np.ndarray:
@@ -197,7 +203,7 @@ class VectorEnv:
             next_observation, reward, terminated, truncated = self._step_each(actions)
         observation = next_observation.copy()
         for i in np.flatnonzero(terminated | truncated):
-            observation[i] = self._reset_copy(i)
+            observation[i] = self._reset_copy(i, auto=True)
         self._observation = observation
         return VectorStep(observation.copy(), next_observation, reward, terminated, truncated)
 

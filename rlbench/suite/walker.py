@@ -610,7 +610,10 @@ class WalkerLockstep:
     `step_outcome`, the reward, `observation_rows`) on the rows, and per copy what the task
     carries between steps: the stance leg, the ankles' x and the trial's start x. Each row equals
     its copy's own `Environment.step` bit for bit (tests/test_vector.py); the copies'
-    Environments only serve resets. `batched_physics`: the `BatchedPhysics` it steps.
+    Environments only serve resets. Without `initial_noise` a start draws nothing, so every
+    episode of every copy starts in the same state: after the first reset, `next_start` restarts
+    a copy from that one's state without its Environment (a reset costs about 0.3 ms, a walker
+    falling under random actions every few dozen steps). `batched_physics`: the `BatchedPhysics` it steps.
     """
 
     def __init__(self, environments):
@@ -628,6 +631,8 @@ class WalkerLockstep:
         self._energy_dofs = physics._index(1, ENERGY_JOINTS)
         self._hips = physics._index(0, HIPS)
         self._torso = physics._addresses["torso"][0]
+        self._same_start = env.task.initial_noise == 0.0
+        self._start: tuple | None = None   # (state, stance, ankles' x, start x, observation) of that start
 
     def restart(self, i: int, observation: np.ndarray) -> None:
         """Copy i starts an episode: its state is read from its Environment, just reset."""
@@ -636,6 +641,19 @@ class WalkerLockstep:
         self._stance[i] = env.task.stance_is_left
         self._ankle_x[i] = env.physics.ankles_x()
         self._start_x[i] = env.task.trial.start_x
+        if self._same_start and self._start is None:
+            self._start = (self._states[i].copy(), self._stance[i], self._ankle_x[i].copy(), self._start_x[i],
+                           observation.copy())
+
+    def next_start(self, i: int) -> np.ndarray | None:
+        """Copy i starts its next episode without a reset of its Environment where every episode
+        starts the same (no `initial_noise`) and one has started: its first observation; else
+        None (reset the copy's Environment, then `restart`)."""
+        if self._start is None:
+            return None
+        state, stance, ankle_x, start_x, observation = self._start
+        self._states[i], self._stance[i], self._ankle_x[i], self._start_x[i] = state, stance, ankle_x, start_x
+        return observation.copy()
 
     def step(self, actions: np.ndarray, steps: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(observations (N, d), rewards (N,), fell (N,)) of one control step of every copy
