@@ -109,6 +109,22 @@ def test_batched_walker_equals_separate_environments_over_its_options(kwargs):
         assert (stance == 1.0).any() and (stance == 0.0).any()
 
 
+@pytest.mark.parametrize("initial_noise", [0.0, 0.05])
+def test_walker_copies_restart_from_the_one_start_without_a_reset(initial_noise):
+    """Without start noise every episode starts the same: auto-resets restart copies from that
+    state, and their Environments are reset only by `reset()`; with noise every episode is one."""
+    vector = VectorEnv("walker", "walk", (3, 11), task_kwargs={"time_limit": 0.5, "initial_noise": initial_noise})
+    calls = []
+    for i, env in enumerate(vector.envs):
+        env.reset = (lambda reset, i: lambda: calls.append(i) or reset())(env.reset, i)
+    vector.reset()
+    episodes = 2
+    for _ in range(30):   # 0.5 s at 30 Hz is 15 steps: every copy's episode ends twice or more
+        episodes += int(vector.step(np.zeros((2, *vector.action_spec().shape))).done.sum())
+    assert episodes > 2
+    assert len(calls) == (2 if initial_noise == 0.0 else episodes)
+
+
 @pytest.mark.parametrize("task,kwargs,steps", [("block_oracle", {}, 400), ("block", {"perception": "projected"}, 400),
                                                ("block", {}, 150)])
 def test_batched_goalkeeper_equals_separate_environments_through_its_events(task, kwargs, steps):
