@@ -24,10 +24,9 @@ A run that diverges (`SimulationDiverged`, `LearnerDiverged`) counts as not met,
 kept in the result's "error". An online result keeps every check's criterion metric ("checks"),
 env steps ("check_steps") and training wall s ("check_walls"); for SB3 the model that met the
 criterion is saved beside it (same name, .zip; `python -m rlbench.bench.sb3_mujoco` judges and
-films it). Each
-(experiment, learner, seed) result is one JSON file in `results_dir`, written as soon as it
-finishes; a later call with the same directory reuses those files, so an interrupted sweep
-loses only the runs that were in flight. Each run sets torch to one thread.
+films it). Each (experiment, learner, seed) result is one JSON file in `results_dir`, written
+as soon as it finishes; a later call with the same directory reuses those files, so an
+interrupted sweep loses only the runs that were in flight. Each run sets torch to one thread.
 
     python -m rlbench.bench.experiment_seeds experiments/spring_arm_move_er_q_learning.yaml --sb3 ppo dqn
 """
