@@ -10,9 +10,10 @@ description: >-
   transition is also learned as its mirror image (all four entries and the voltage change sign:
   the Furuta pendulum's dynamics are odd and its reward and region even). The
   low-damping public parameter set. The run evaluates after every episode; once an evaluation
-  meets the whole success region and the same policy meets it on 10 more fresh episodes,
-  training ends (training.stop_when_solved) and the run delivers that latest policy, judged
-  again on fresh episodes. Results: docs/results_rotary_pendulum.md.
+  meets the whole success region and the same policy meets the region shrunk to 0.8 of its size
+  on 10 more fresh episodes, training ends (training.stop_when_solved, confirmation_margin) and
+  the run delivers that latest policy, judged again on fresh episodes in the task's own region.
+  Results: docs/results_rotary_pendulum.md.
 seed: 0
 task:
   domain: rotary_pendulum
@@ -40,6 +41,7 @@ training:
   eval_every: 1
   checkpoint_every: 25
   stop_when_solved: 10   # an evaluation met the region, and the same policy on 10 more fresh episodes: training ends
+  confirmation_margin: 0.8   # ... those 10 judged inside the region shrunk to 0.8 (|alpha| < 0.08 rad, |theta| < 0.4 rad)
 evaluation:
   episodes: 3
 recording:

@@ -44,11 +44,21 @@ def describe(env) -> Problem:
     )
 
 
-def in_success_region(env) -> bool:
-    """Whether the environment's current state is in its task's success region."""
+def in_success_region(env, margin: float = 1.0) -> bool:
+    """Whether the environment's current state is in its task's success region; with `margin`
+    below 1, in that region shrunk about its centre to `margin` of its size on every bound
+    (`Task.success_within`; `supports_margin` says which environments have it)."""
+    if margin != 1.0:
+        return bool(env.task.success_within(env.physics, margin))
     if hasattr(env, "success"):
         return bool(env.success())
     return bool(env.task.success(env.physics))
+
+
+def supports_margin(env) -> bool:
+    """Whether `in_success_region` takes a margin below 1 on this environment (a MuJoCo task
+    whose success region is a box on the state)."""
+    return getattr(getattr(env, "task", None), "success_within", None) is not None
 
 
 def control_timestep(env) -> float:

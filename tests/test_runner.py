@@ -249,6 +249,31 @@ def test_training_ends_once_a_policy_meets_the_criterion_on_more_fresh_episodes(
     assert again["episodes"] == len(evals) and len(_csv(tmp_path / "stopped" / "eval.csv")) == len(evals)
 
 
+def test_a_confirmation_margin_judges_the_confirmation_in_the_shrunk_region(tmp_path):
+    """`training.confirmation_margin`: the confirmation episodes of `stop_when_solved` succeed
+    only inside the region shrunk to that fraction. The energy + LQR baseline settles the Furuta
+    pendulum to within 1e-7 rad of upright: its policy confirms within 0.05 of the region (5 mrad
+    of pendulum angle), so training ends after episode 1, and not within 1e-9 of it, so all three
+    episodes are trained. The first evaluations, on the region itself, are the same."""
+    raw = {"name": "lqr_margin", "task": {"domain": "rotary_pendulum", "name": "swingup",
+                                          "kwargs": {"arm_damping": 0.00027, "pendulum_damping": 0.00005}},
+           "controller": {"name": "energy_lqr"}, "evaluation": {"episodes": 1},
+           "video": {"enabled": False}, "recording": {"enabled": False}}
+    summaries, evals = {}, {}
+    for margin in (0.05, 1e-9):
+        training = {"episodes": 3, "eval_every": 1, "checkpoint_every": 3, "stop_when_solved": 2,
+                    "confirmation_margin": margin}
+        run = Run.create(config_lib.validate({**raw, "training": training}), tmp_path / str(margin), tmp_path,
+                         quiet=True)
+        summaries[margin] = run.train()
+        evals[margin] = _csv(tmp_path / str(margin) / "eval.csv")
+    assert summaries[0.05]["solved_at_episode"] == 1 and summaries[0.05]["episodes"] == 1
+    assert summaries[0.05]["final_policy"] == ("latest (training ended after episode 1: its evaluation and 2 more "
+                                               "episodes inside 0.05 of the region met the criterion)")
+    assert summaries[1e-9]["solved_at_episode"] is None and summaries[1e-9]["episodes"] == 3
+    assert float(evals[1e-9][0]["success_rate"]) == 1.0 and evals[0.05] == evals[1e-9][:1]
+
+
 @pytest.mark.parametrize("signal_number", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_training_at_the_episode_boundary_with_a_checkpoint_there(signal_number, tmp_path,
                                                                                   monkeypatch, capsys):

@@ -305,3 +305,33 @@ def test_clip_floats_is_numpys_min_max_bit_for_bit():
         expected = np.minimum(np.maximum(values, low), high)
         got = np.array(clip_floats(values.tolist(), [low] * len(values), [high] * len(values)))
         assert got.tobytes() == expected.tobytes(), (low, high)
+
+
+def test_a_margin_shrinks_every_box_region_about_its_centre():
+    """`success_within(physics, margin)` on the tasks whose success region is a box on the state
+    (the pendulums): at margin 1 it is `success`; an entry at 0.9 of its bound (either side) is in
+    the region but not in the region shrunk to 0.8, one at 0.7 is in both. The other tasks have
+    none, and `problem.supports_margin` says so."""
+    from rlbench import problem
+    shrinkable = []
+    for domain, task in suite.ALL_TASKS:
+        env = suite.load(domain, task, {"random": 0})
+        env.reset()
+        if env.task.success_within is None:
+            assert not problem.supports_margin(env), (domain, task)
+            continue
+        assert problem.supports_margin(env)
+        shrinkable.append((domain, task))
+        names = env.task.observation_names(env.physics)
+        for name, (low, high, *_) in env.task.success_bounds().items():
+            assert low == -high, (domain, task, name)
+            for side in (1.0, -1.0):
+                for fraction, inside_shrunk in ((0.9, False), (0.7, True)):
+                    state = np.zeros_like(env.physics.joint_state())
+                    state[names.index(name)] = side * fraction * high
+                    env.physics.set_joint_state(state)
+                    assert env.task.success(env.physics) and env.task.success_within(env.physics, 1.0)
+                    assert env.task.success_within(env.physics, 0.8) is inside_shrunk, (domain, task, name, side)
+                    assert problem.in_success_region(env, 0.8) is inside_shrunk
+    assert shrinkable == [("dcsc_pendulum", "swingup"), ("rotary_pendulum", "swingup"),
+                          ("rotary_pendulum", "balance"), ("rotary_pendulum", "track")]

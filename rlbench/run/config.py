@@ -51,6 +51,12 @@ class TrainingConfig(Section):
                              "success.threshold), the same policy is judged on M more fresh episodes; when they "
                              "meet it too, training ends, and the latest policy is delivered, judged once more on "
                              "fresh evaluation episodes. 0: train all the episodes")
+    confirmation_margin: float = Field(
+        1.0, gt=0, le=1, description="with stop_when_solved: the M more episodes succeed only inside the task's "
+                                     "success region shrunk about its centre to this fraction of its size on "
+                                     "every bound (0.8: 0.8 of each bound), for the last success.hold_seconds; "
+                                     "1.0: the region itself. Below 1 only on tasks whose region is a box on the "
+                                     "state; no effect while stop_when_solved is 0")
 
 
 class EvaluationConfig(Section):

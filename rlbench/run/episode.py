@@ -55,23 +55,25 @@ def _check_finite(episode_step: int, observation, reward: float) -> None:
 
 
 def run_episode(env, controller: Controller, *, explore: bool, learn: bool, discount: float,
-                hold_steps: int, record: bool = False,
+                hold_steps: int, record: bool = False, margin: float = 1.0,
                 on_step: Callable[[object], None] | None = None) -> EpisodeResult:
     """Run one episode; learn from it when `learn`.
 
-    The episode succeeds when the task's success region held for each of its last `hold_steps`
+    The episode succeeds when the task's success region (with `margin` below 1: that region
+    shrunk to `margin` of its size, `in_success_region`) held for each of its last `hold_steps`
     steps. `on_step(env)` is called after reset and after every step (e.g. to render a frame).
     Raises SimulationDiverged (also when the learner raises LearnerDiverged), never returns NaN figures.
     """
     try:
         return _run_episode(env, controller, explore=explore, learn=learn, discount=discount,
-                            hold_steps=hold_steps, record=record, on_step=on_step)
+                            hold_steps=hold_steps, record=record, margin=margin, on_step=on_step)
     except LearnerDiverged as err:
         raise SimulationDiverged(f"learner diverged: {err}") from err
 
 
 def _run_episode(env, controller: Controller, *, explore: bool, learn: bool, discount: float,
-                 hold_steps: int, record: bool, on_step: Callable[[object], None] | None) -> EpisodeResult:
+                 hold_steps: int, record: bool, margin: float,
+                 on_step: Callable[[object], None] | None) -> EpisodeResult:
     timestep = env.reset()
     controller.begin_episode()
     observation = flatten(timestep.observation)
@@ -111,7 +113,7 @@ def _run_episode(env, controller: Controller, *, explore: bool, learn: bool, dis
         discounted += weight * reward
         weight *= discount
         length += 1
-        tail_success = tail_success + 1 if in_success_region(env) else 0
+        tail_success = tail_success + 1 if in_success_region(env, margin) else 0
         if trajectory is not None:
             trajectory.rewards.append(reward)
         if on_step:

@@ -26,7 +26,7 @@ from rlbench.run.assembly import EVAL_ENV, assemble, make_env, seed_for
 from rlbench.run.episode import EpisodeResult, SimulationDiverged, run_episode
 from rlbench.run.evaluation import evaluate
 from rlbench.run.memory import peak_rss_mb
-from rlbench.problem import describe, random_state, set_random_state
+from rlbench.problem import describe, random_state, set_random_state, supports_margin
 from rlbench.run import recording, stopping
 
 CHECKPOINT = "checkpoint"
@@ -77,6 +77,11 @@ class Run:
                                                                     built.hold_steps)
         if config.evaluation.task_kwargs:
             self._check_evaluation_task(config)
+        if config.training.stop_when_solved and config.training.confirmation_margin != 1.0 \
+                and not supports_margin(self.env):
+            raise config_lib.ConfigError(
+                f"training.confirmation_margin: {config.training.confirmation_margin}; task {config.task.domain}/"
+                f"{config.task.name}'s success region is not a box on the state, so it cannot be shrunk; allowed: 1.0")
         self.metrics = rundir.CsvLog(run_dir / "metrics.csv", rundir.METRICS_COLUMNS)
         self.evals = rundir.CsvLog(run_dir / "eval.csv", rundir.EVAL_COLUMNS)
         self.episode = 0           # training episodes done
@@ -340,13 +345,15 @@ class Run:
     def _confirmed(self) -> bool:
         """`training.stop_when_solved: M`: whether the policy that has just met the criterion meets
         it on M more fresh episodes too (seeds `seed_for(seed, EVAL_ENV, i, CONFIRMATION)` for
-        evaluation i); False when the switch is off."""
+        evaluation i), each judged inside the region shrunk by `training.confirmation_margin`;
+        False when the switch is off."""
         more = self.config.training.stop_when_solved
         if more == 0:
             return False
         figures, _ = evaluate(self.config, self.controller, more,
                               seed_for(self.config.seed, EVAL_ENV, self.evaluations - 1, CONFIRMATION),
-                              self.hold_steps, self.problem.discount, recorded=0)
+                              self.hold_steps, self.problem.discount, recorded=0,
+                              margin=self.config.training.confirmation_margin)
         return figures[self.config.success.metric] >= self.config.success.threshold
 
     def _checkpoint(self) -> None:
@@ -380,8 +387,10 @@ class Run:
             label, episode = f"best ({after})", self.episode if self.best_episode is None else self.best_episode
         elif self.solved_at is not None:
             policy, episode = self.controller, self.episode
+            margin = self.config.training.confirmation_margin
+            within = "" if margin == 1.0 else f" inside {margin:g} of the region"
             label = (f"latest (training ended after episode {self.solved_at}: its evaluation and "
-                     f"{self.config.training.stop_when_solved} more episodes met the criterion)")
+                     f"{self.config.training.stop_when_solved} more episodes{within} met the criterion)")
         else:
             latest = DeliveredPolicy(self.controller, "latest", self.episode)
             return latest, {**(self.last_eval or {}), "policy": "latest"}, \

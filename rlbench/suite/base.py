@@ -7,6 +7,9 @@ The runner relies on these, for MuJoCo tasks and discrete MDPs alike:
   voltage, "N m" for the spring arm's torque;
 - `observation_names(physics)`: one name per entry of the flattened observation, in order;
 - `success(physics)`: whether the current state is in the task's success region;
+- `success_within(physics, margin)`: whether it is in that region shrunk about its centre to
+  `margin` (0 < margin <= 1) of its size on every bound, for tasks whose region is a box on the
+  state; None on the others;
 - `success_bounds()`: the bounds that region puts on single observation entries, for figures:
   `{name: (low, high)}` in the entry's units, or `{name: (low, high, about)}` for a region that
   moves with another entry (a goal, a reference): bounds on `name - about` (wrapped to
@@ -34,6 +37,8 @@ class Task(base.Task):
 
     def success(self, physics) -> bool:
         raise NotImplementedError
+
+    success_within = None   # (physics, margin) -> bool where the region is a box on the state
 
     def success_bounds(self) -> Mapping[str, Bounds]:
         return {}

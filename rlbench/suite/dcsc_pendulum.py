@@ -78,8 +78,11 @@ class SwingUp(joint_state.JointStateTask):
         return {"pendulum_angle": (-SUCCESS_ANGLE, SUCCESS_ANGLE), "pendulum_velocity": (-SUCCESS_VELOCITY, SUCCESS_VELOCITY)}
 
     def success(self, physics: Physics) -> bool:
-        return bool(abs(physics.pendulum_angle()) < SUCCESS_ANGLE
-                    and abs(physics.pendulum_velocity()) < SUCCESS_VELOCITY)
+        return self.success_within(physics, 1.0)
+
+    def success_within(self, physics: Physics, margin: float) -> bool:
+        return bool(abs(physics.pendulum_angle()) < margin * SUCCESS_ANGLE
+                    and abs(physics.pendulum_velocity()) < margin * SUCCESS_VELOCITY)
 
     def parameters(self, physics: Physics) -> dict[str, float]:
         """Physical parameters read from the compiled model, SI units."""

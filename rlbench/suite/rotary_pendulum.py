@@ -136,8 +136,11 @@ class _FurutaTask(joint_state.JointStateTask):
         return {"arm_angle": (-SUCCESS_ARM_ANGLE, SUCCESS_ARM_ANGLE), "pendulum_angle": (-SUCCESS_ANGLE, SUCCESS_ANGLE)}
 
     def success(self, physics: Physics) -> bool:
-        return bool(abs(physics.pendulum_angle()) < SUCCESS_ANGLE
-                    and abs(physics.arm_angle()) < SUCCESS_ARM_ANGLE)
+        return self.success_within(physics, 1.0)
+
+    def success_within(self, physics: Physics, margin: float) -> bool:
+        return bool(abs(physics.pendulum_angle()) < margin * SUCCESS_ANGLE
+                    and abs(physics.arm_angle()) < margin * SUCCESS_ARM_ANGLE)
 
     def parameters(self, physics: Physics) -> dict[str, float]:
         """Physical parameters read from the compiled model, SI units."""
@@ -320,8 +323,11 @@ class Track(Balance):
                 "pendulum_angle": (-SUCCESS_ANGLE, SUCCESS_ANGLE)}
 
     def success(self, physics: TrackPhysics) -> bool:
+        return self.success_within(physics, 1.0)
+
+    def success_within(self, physics: TrackPhysics, margin: float) -> bool:
         error = joint_state.wrap_angle(physics.arm_angle() - physics.arm_reference())
-        return bool(abs(physics.pendulum_angle()) < SUCCESS_ANGLE and abs(error) < TRACK_TOLERANCE)
+        return bool(abs(physics.pendulum_angle()) < margin * SUCCESS_ANGLE and abs(error) < margin * TRACK_TOLERANCE)
 
     def transition_model(self, physics: TrackPhysics) -> "ReferenceHeldModel":
         return ReferenceHeldModel(physics, self)
