@@ -97,6 +97,33 @@ def test_pixel_to_table_inverts_the_projection(perception):
     np.testing.assert_allclose(tilted.project(ahead), [[80.0, 90.0], [10.0, 100.0]], atol=1e-9)
 
 
+def test_the_silhouette_is_every_pixel_whose_centre_ray_meets_the_sphere(perception):
+    """The silhouette looks only near the sphere's image and reads its rays from the camera's
+    table; over the whole image, pixel by pixel, the same pixels and the same centroid bits."""
+    tilted = PinholeCamera(160, 120, 150.0, np.array([0.3, -1.0, 1.2]),
+                           np.linalg.qr(np.array([[1.0, 0.2, 0.1], [0.0, 0.8, 0.6], [0.0, -0.6, 0.8]]))[0])
+    rng = np.random.default_rng(7)
+    for camera in (perception.camera, tilted):
+        width, height = camera.width, camera.height
+        by_row = np.stack([camera.rays(np.column_stack([np.arange(width) + 0.5, np.full(width, i + 0.5)]))
+                           for i in range(height)])          # one image row per call
+        assert np.array_equal(camera.pixel_rays, by_row)
+        centres_px = np.stack(np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5), axis=-1).reshape(-1, 2)
+        for _ in range(300):
+            radius = rng.uniform(0.01, 0.08)
+            pixel = rng.uniform([-5.0, -5.0], [width + 5.0, height + 5.0])      # some only partly in the image
+            centre = camera.pixel_to_plane(pixel[None], radius)[0]
+            offset = centre - camera.position
+            along = by_row.reshape(-1, 3) @ offset
+            inside = (offset @ offset - along ** 2 <= radius ** 2) & (along > 0.0)
+            centroid, count = camera.sphere_silhouette_centroid(centre, radius)
+            assert count == int(inside.sum())
+            if count:
+                assert np.array_equal(centroid, centres_px[inside].mean(axis=0))
+            else:
+                assert centroid is None
+
+
 def test_rendered_detection_is_within_the_stated_bound(physics, perception):
     camera = perception.camera
     errors, table_errors, silhouette_gaps = [], [], []

@@ -33,6 +33,7 @@ The pipeline (`BallPerception`), every camera frame (each `frame_every`-th contr
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import weakref
 from collections import deque
@@ -114,26 +115,48 @@ class PinholeCamera:
         optical_axis = -self.rotation[:, 2]
         return float((self.position[2] - height) / (-optical_axis[2]) / self.focal)
 
+    @functools.cached_property
+    def pixel_rays(self) -> np.ndarray:
+        """(height, width, 3), read-only: `rays` through every pixel centre, row i and column j
+        at [i, j]; one table for all cameras of the same image, focal length and pose (a vector
+        env's copies, every episode of a camera fixed in the world). A row of `rays` does not
+        depend on the others in its batch, so a slice of it is bitwise `rays` of those pixels."""
+        return _pixel_rays(self.width, self.height, self.focal, self.position.tobytes(), self.rotation.tobytes())
+
     def sphere_silhouette_centroid(self, centre: np.ndarray, radius: float) -> tuple[np.ndarray | None, int]:
         """The centroid (2,) and pixel count of the pixels whose centre ray meets the sphere
         (`centre` (3,), `radius` m): the sphere's image at this resolution without anti-aliasing.
         (None, 0) when no pixel centre is covered."""
         centre = np.asarray(centre, dtype=np.float64)
-        (u, v), = self.project(centre[None])
-        depth = float(-self.to_camera(centre[None])[0, 2])
+        x, y, z = self.to_camera(centre[None])[0].tolist()
+        depth = -z
+        u, v = self.width / 2.0 + self.focal * x / depth, self.height / 2.0 - self.focal * y / depth   # `project`'s
         reach = int(math.ceil(self.focal * radius / max(depth - radius, 1e-9) * 1.5)) + 1
-        cols = np.arange(max(int(u) - reach, 0), min(int(u) + reach + 1, self.width))
-        rows = np.arange(max(int(v) - reach, 0), min(int(v) + reach + 1, self.height))
-        if cols.size == 0 or rows.size == 0:
+        left, right = max(int(u) - reach, 0), min(int(u) + reach + 1, self.width)
+        top, bottom = max(int(v) - reach, 0), min(int(v) + reach + 1, self.height)
+        if right <= left or bottom <= top:
             return None, 0
-        grid_u, grid_v = np.meshgrid(cols + 0.5, rows + 0.5)
-        pixels = np.stack([grid_u.ravel(), grid_v.ravel()], axis=1)
         offset = centre - self.position
-        along = self.rays(pixels) @ offset
+        along = self.pixel_rays[top:bottom, left:right].reshape(-1, 3) @ offset
         inside = offset @ offset - along ** 2 <= radius ** 2
         inside &= along > 0.0
         count = int(inside.sum())
-        return (pixels[inside].mean(axis=0), count) if count else (None, 0)
+        if not count:
+            return None, 0
+        rows, cols = np.divmod(np.flatnonzero(inside), right - left)
+        # the mean pixel centre: exact integer sums of half-pixels, one correctly rounded division
+        return np.array([(2 * (int(cols.sum()) + left * count) + count) / (2 * count),
+                         (2 * (int(rows.sum()) + top * count) + count) / (2 * count)]), count
+
+
+@functools.lru_cache(maxsize=8)
+def _pixel_rays(width: int, height: int, focal: float, position: bytes, rotation: bytes) -> np.ndarray:
+    """`PinholeCamera.pixel_rays` of the camera with these parameters (pose as float64 bytes)."""
+    camera = PinholeCamera(width, height, focal, np.frombuffer(position), np.frombuffer(rotation).reshape(3, 3))
+    rows, cols = np.mgrid[0:height, 0:width]
+    table = camera.rays(np.stack([cols.ravel() + 0.5, rows.ravel() + 0.5], axis=1)).reshape(height, width, 3)
+    table.flags.writeable = False
+    return table
 
 
 @dataclass(frozen=True)
